@@ -1,0 +1,512 @@
+//! The physics world: the only module that talks to rapier2d. It builds bodies and colliders
+//! from a [`Level`] (plus the placed tool), steps them, and reports body poses. Everything a
+//! goal or a renderer needs is answered in the crate's own f64 geometry.
+
+use crate::geom::{self, Shape, Vec2};
+use crate::level::{Level, Object, ObjectShape, Tool, PLACED};
+use crate::noise::{CollisionNoise, NoiseRng};
+use rapier2d::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Every numerical choice that makes rapier behave like the original engine (chipmunk-js
+/// 6.1.2 stepped by the authors' `runGW`). One place, documented, serialisable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct PhysicsConfig {
+    /// Physics step (s). The original engine's basic time step `bts`.
+    pub dt: f64,
+    /// Physics steps per 0.1 s tick of level time. The original runs 11, not 10: its outer
+    /// step does floor(0.1 / 0.01) = 10 sub-steps plus a "remainder" step of `bts % t` = 0.01.
+    pub steps_per_tick: u32,
+    /// Level time per tick (s); goals are checked once per tick.
+    pub tick_s: f64,
+    /// Level-time horizon (s): runGW stops at t >= 20.
+    pub horizon_s: f64,
+    /// rapier's `length_unit`: pixels per "metre" for its internal tolerances.
+    pub length_unit: f32,
+    /// rapier's `num_solver_iterations` (substeps of the TGS-soft solver).
+    pub solver_iterations: usize,
+    /// rapier's `num_internal_pgs_iterations`.
+    pub pgs_iterations: usize,
+    /// rapier's `num_internal_stabilization_iterations`.
+    pub stabilization_iterations: usize,
+    /// Contact softness between dynamic bodies (Hz, damping ratio).
+    pub contact_frequency: f32,
+    pub contact_damping: f32,
+    /// Contact softness against static geometry.
+    pub static_contact_frequency: f32,
+    pub static_contact_damping: f32,
+    pub warmstart_coefficient: f32,
+    /// Allowed penetration, in `length_unit`s (0.001 x 100 = 0.1 px: chipmunk's collision slop).
+    pub normalized_allowed_linear_error: f32,
+    pub normalized_prediction_distance: f32,
+    pub normalized_max_corrective_velocity: f32,
+    pub contact_clustering: bool,
+    pub contact_recycling: bool,
+    /// Solid polygons are shrunk by this many px. Boxes that touch exactly side by side
+    /// otherwise get spurious deep contacts in rapier and stacks blow apart at once.
+    pub polygon_inset: f64,
+    /// Continuous collision detection on balls (small and fast).
+    pub ccd_balls: bool,
+    /// Let resting bodies sleep. The original never sleeps; rapier's sleeping only freezes
+    /// bodies that are at rest, and a run whose bodies all sleep ends early (nothing can
+    /// change any more), which is what makes simulation fast.
+    pub sleep: bool,
+    /// rapier's `normalized_linear_threshold` for sleeping (length units per s).
+    pub sleep_linear_threshold: f32,
+    /// Seconds below the threshold before a body sleeps.
+    pub sleep_time: f32,
+    /// Two solid shapes "touch" (SpecificTouch) when closer than this (px).
+    pub touch_distance: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        PhysicsConfig {
+            dt: 0.01,
+            steps_per_tick: 11,
+            tick_s: 0.1,
+            horizon_s: 20.0,
+            length_unit: 100.0,
+            solver_iterations: 4,
+            pgs_iterations: 1,
+            stabilization_iterations: 1,
+            contact_frequency: 30.0,
+            contact_damping: 10.0,
+            static_contact_frequency: 60.0,
+            static_contact_damping: 10.0,
+            warmstart_coefficient: 1.0,
+            normalized_allowed_linear_error: 0.001,
+            normalized_prediction_distance: 0.002,
+            normalized_max_corrective_velocity: 3.0,
+            contact_clustering: true,
+            contact_recycling: true,
+            polygon_inset: 0.01,
+            ccd_balls: false,
+            sleep: true,
+            sleep_linear_threshold: 0.05,
+            sleep_time: 0.5,
+            touch_distance: 0.1,
+        }
+    }
+}
+
+/// A tool placed in the scene: its polygons translated to the placement point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlacedTool {
+    pub polys: Vec<Vec<Vec2>>,
+}
+
+impl PlacedTool {
+    pub fn new(tool: &Tool, at: Vec2) -> PlacedTool {
+        PlacedTool { polys: tool.polys.iter().map(|p| p.iter().map(|&v| v + at).collect()).collect() }
+    }
+}
+
+/// One level object (or the placed tool) in the world.
+struct Body {
+    name: String,
+    handle: Option<RigidBodyHandle>,
+    /// Solid shapes relative to the body position (world coordinates when static).
+    shapes: Vec<Shape>,
+    /// Goal region (Goal / Container interior) relative to the body position.
+    region: Option<Vec<Vec2>>,
+    /// Body position of a static object (for static containers: the centroid of its region).
+    static_pos: Vec2,
+    /// Cumulative (unwrapped) angle.
+    angle: f64,
+}
+
+/// The pose of a body, as the original engine reports it: x, y of the body position (ball
+/// centre; centroid of a polygon, compound or placed tool; for a container the centroid of
+/// the region its points enclose) and the cumulative angle (radians, counter-clockwise).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub angle: f64,
+}
+
+struct Hooks {
+    noise: Option<CollisionNoise>,
+}
+
+impl PhysicsHooks for Hooks {
+    fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
+        if let (Some(noise), Some(m)) = (&self.noise, context.rigid_mut()) {
+            let mut n = [m.normal.x, m.normal.y];
+            noise.perturb(&mut n, m.restitution, m.user_data);
+            *m.normal = Vector::new(n[0], n[1]);
+        }
+    }
+}
+
+pub struct World {
+    gravity: Vector,
+    params: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: DefaultBroadPhase,
+    narrow_phase: NarrowPhase,
+    rigid_bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    hooks: Hooks,
+    bodies: Vec<Body>,
+    dynamic: Vec<usize>,
+}
+
+fn v32(v: Vec2) -> Vector {
+    Vector::new(v.x as f32, v.y as f32)
+}
+
+impl World {
+    /// Builds the world of `level` with `placed` added as the dynamic compound "PLACED".
+    /// `noise` perturbs every collision (the model's noisy simulation); `None` is the game.
+    pub fn new(level: &Level, placed: Option<&PlacedTool>, cfg: &PhysicsConfig, noise: Option<NoiseRng>) -> World {
+        let mut params = IntegrationParameters::default();
+        params.dt = cfg.dt as f32;
+        params.length_unit = cfg.length_unit;
+        params.num_solver_iterations = cfg.solver_iterations;
+        params.num_internal_pgs_iterations = cfg.pgs_iterations;
+        params.num_internal_stabilization_iterations = cfg.stabilization_iterations;
+        params.contact_softness = SpringCoefficients::new(cfg.contact_frequency, cfg.contact_damping);
+        params.static_contact_softness =
+            SpringCoefficients::new(cfg.static_contact_frequency, cfg.static_contact_damping);
+        params.warmstart_coefficient = cfg.warmstart_coefficient;
+        params.normalized_allowed_linear_error = cfg.normalized_allowed_linear_error;
+        params.normalized_prediction_distance = cfg.normalized_prediction_distance;
+        params.normalized_max_corrective_velocity = cfg.normalized_max_corrective_velocity;
+        params.contact_clustering = cfg.contact_clustering;
+        params.contact_recycling = cfg.contact_recycling;
+
+        let mut w = World {
+            gravity: Vector::new(0.0, -(level.gravity as f32)),
+            params,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: DefaultBroadPhase::new(),
+            narrow_phase: NarrowPhase::new(),
+            rigid_bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            hooks: Hooks { noise: noise.map(CollisionNoise::new) },
+            bodies: Vec::new(),
+            dynamic: Vec::new(),
+        };
+        for o in &level.objects {
+            w.add_object(o, cfg);
+        }
+        if let Some(p) = placed {
+            let d = &level.defaults;
+            let tool = Object {
+                name: PLACED.to_string(),
+                shape: ObjectShape::Compound { polys: p.polys.clone() },
+                color: Some("blue".into()),
+                density: 1.0,
+                friction: d.friction,
+                elasticity: d.elasticity,
+                velocity: Vec2::ZERO,
+            };
+            w.add_object(&tool, cfg);
+        }
+        w
+    }
+
+    fn add_object(&mut self, o: &Object, cfg: &PhysicsConfig) {
+        // Solid pieces in world coordinates, the body position, and the mass properties in
+        // the original engine's conventions.
+        let (pieces, region, pos, mass) = object_geometry(o);
+        let index = self.bodies.len();
+        let is_static = o.is_static();
+        let hooks = if self.hooks.noise.is_some() { ActiveHooks::MODIFY_SOLVER_CONTACTS } else { ActiveHooks::empty() };
+        let solid = |s: &Shape, pos: Vec2| -> Option<ColliderBuilder> {
+            let b = match s {
+                Shape::Circle { center, radius } => {
+                    ColliderBuilder::ball(*radius as f32).translation(v32(*center - pos))
+                }
+                Shape::Polygon(p) => {
+                    let pts: Vec<Vector> =
+                        geom::ccw(&geom::inset(p, cfg.polygon_inset)).iter().map(|&v| v32(v - pos)).collect();
+                    ColliderBuilder::convex_polyline(pts)?
+                }
+            };
+            Some(
+                b.friction(o.friction as f32)
+                    .restitution(o.elasticity as f32)
+                    .friction_combine_rule(CoefficientCombineRule::Multiply)
+                    .restitution_combine_rule(CoefficientCombineRule::Multiply)
+                    .density(0.0)
+                    .active_hooks(hooks)
+                    .user_data(index as u128),
+            )
+        };
+        if is_static {
+            for s in &pieces {
+                if let Some(c) = solid(s, Vec2::ZERO) {
+                    self.colliders.insert(c);
+                }
+            }
+            self.bodies.push(Body {
+                name: o.name.clone(),
+                handle: None,
+                shapes: pieces,
+                region,
+                static_pos: pos,
+                angle: 0.0,
+            });
+            return;
+        }
+        let is_ball = matches!(o.shape, ObjectShape::Ball { .. });
+        let mut rb = RigidBodyBuilder::dynamic()
+            .translation(v32(pos))
+            .linvel(v32(o.velocity))
+            .additional_mass_properties(MassProperties::new(Vector::ZERO, mass.mass as f32, mass.moment as f32))
+            .can_sleep(cfg.sleep)
+            .ccd_enabled(cfg.ccd_balls && is_ball)
+            .build();
+        rb.activation_mut().normalized_linear_threshold = cfg.sleep_linear_threshold;
+        rb.activation_mut().time_until_sleep = cfg.sleep_time;
+        let handle = self.rigid_bodies.insert(rb);
+        for s in &pieces {
+            if let Some(c) = solid(s, pos) {
+                self.colliders.insert_with_parent(c, handle, &mut self.rigid_bodies);
+            }
+        }
+        self.dynamic.push(index);
+        self.bodies.push(Body {
+            name: o.name.clone(),
+            handle: Some(handle),
+            shapes: pieces.iter().map(|s| s.translated(-pos)).collect(),
+            region: region.map(|r| r.iter().map(|&v| v - pos).collect()),
+            static_pos: pos,
+            angle: 0.0,
+        });
+    }
+
+    /// One physics step of `dt`.
+    pub fn step(&mut self) {
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.rigid_bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &self.hooks,
+            &(),
+        );
+        // Unwrap angles: rapier reports them in (-pi, pi], the original cumulatively.
+        for &i in &self.dynamic {
+            let b = &mut self.bodies[i];
+            let Some(h) = b.handle else { continue };
+            let a = self.rigid_bodies[h].rotation().angle() as f64;
+            let two_pi = 2.0 * std::f64::consts::PI;
+            let prev = b.angle;
+            let mut d = (a - prev) % two_pi;
+            if d > std::f64::consts::PI {
+                d -= two_pi;
+            } else if d < -std::f64::consts::PI {
+                d += two_pi;
+            }
+            b.angle = prev + d;
+        }
+    }
+
+    /// Are all dynamic bodies asleep? Then nothing in the world can move again.
+    pub fn all_asleep(&self) -> bool {
+        self.dynamic.iter().all(|&i| match self.bodies[i].handle {
+            Some(h) => self.rigid_bodies[h].is_sleeping(),
+            None => true,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.bodies.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.bodies.is_empty()
+    }
+
+    pub fn index_of(&self, name: &str) -> Option<usize> {
+        self.bodies.iter().position(|b| b.name == name)
+    }
+
+    pub fn name(&self, i: usize) -> &str {
+        &self.bodies[i].name
+    }
+
+    pub fn is_dynamic(&self, i: usize) -> bool {
+        self.bodies[i].handle.is_some()
+    }
+
+    /// Indices of the dynamic bodies, in creation order.
+    pub fn dynamic_bodies(&self) -> &[usize] {
+        &self.dynamic
+    }
+
+    pub fn pose(&self, i: usize) -> Pose2 {
+        let b = &self.bodies[i];
+        match b.handle {
+            Some(h) => {
+                let t = self.rigid_bodies[h].translation();
+                Pose2 { x: t.x as f64, y: t.y as f64, angle: b.angle }
+            }
+            None => Pose2 { x: b.static_pos.x, y: b.static_pos.y, angle: 0.0 },
+        }
+    }
+
+    /// The linear and angular velocity of a dynamic body.
+    pub fn velocity(&self, i: usize) -> (Vec2, f64) {
+        match self.bodies[i].handle {
+            Some(h) => {
+                let rb = &self.rigid_bodies[h];
+                let v = rb.linvel();
+                (Vec2::new(v.x as f64, v.y as f64), rb.angvel() as f64)
+            }
+            None => (Vec2::ZERO, 0.0),
+        }
+    }
+
+    fn to_world(&self, i: usize) -> impl Fn(&Shape) -> Shape + '_ {
+        let b = &self.bodies[i];
+        let (pos, rot) = match b.handle {
+            Some(h) => {
+                let p = self.rigid_bodies[h].position();
+                (Vec2::new(p.translation.x as f64, p.translation.y as f64), p.rotation.angle() as f64)
+            }
+            None => (Vec2::ZERO, 0.0),
+        };
+        move |s: &Shape| if b.handle.is_some() { s.transformed(pos, rot) } else { s.clone() }
+    }
+
+    /// The solid shapes of body `i`, in world coordinates now.
+    pub fn shapes(&self, i: usize) -> Vec<Shape> {
+        let f = self.to_world(i);
+        self.bodies[i].shapes.iter().map(f).collect()
+    }
+
+    /// The goal region of body `i` (a Goal, or a Container's interior) in world coordinates.
+    pub fn region(&self, i: usize) -> Option<Vec<Vec2>> {
+        let region = self.bodies[i].region.as_ref()?;
+        match self.to_world(i)(&Shape::Polygon(region.clone())) {
+            Shape::Polygon(p) => Some(p),
+            Shape::Circle { .. } => None,
+        }
+    }
+}
+
+/// Solid pieces (world coordinates), goal region, body position and mass of an object, with
+/// the original engine's conventions (see `PhysicsConfig`'s notes).
+fn object_geometry(o: &Object) -> (Vec<Shape>, Option<Vec<Vec2>>, Vec2, geom::MassProps) {
+    let d = o.density;
+    match &o.shape {
+        ObjectShape::Ball { position, radius } => {
+            let m = d * std::f64::consts::PI * radius * radius;
+            (
+                vec![Shape::Circle { center: *position, radius: *radius }],
+                None,
+                *position,
+                geom::MassProps { mass: m, moment: m * radius * radius / 2.0 },
+            )
+        }
+        ObjectShape::Poly { vertices } => {
+            let c = geom::centroid(vertices);
+            let m = d * geom::area(vertices);
+            let local: Vec<Vec2> = vertices.iter().map(|&v| v - c).collect();
+            (
+                vec![Shape::Polygon(vertices.clone())],
+                None,
+                c,
+                geom::MassProps { mass: m, moment: geom::moment_for_poly(m, &local) },
+            )
+        }
+        ObjectShape::Compound { polys } => {
+            let total: f64 = polys.iter().map(|p| geom::area(p)).sum();
+            let mut c = Vec2::ZERO;
+            for p in polys {
+                c = c + geom::centroid(p) * geom::area(p);
+            }
+            let c = c * (1.0 / total);
+            let moment = polys
+                .iter()
+                .map(|p| {
+                    let local: Vec<Vec2> = p.iter().map(|&v| v - c).collect();
+                    geom::moment_for_poly(d * geom::area(p), &local)
+                })
+                .sum();
+            (
+                polys.iter().map(|p| Shape::Polygon(p.clone())).collect(),
+                None,
+                c,
+                geom::MassProps { mass: d * total, moment },
+            )
+        }
+        ObjectShape::Goal { vertices } => {
+            (vec![], Some(vertices.clone()), geom::centroid(vertices), geom::MassProps { mass: 0.0, moment: 0.0 })
+        }
+        ObjectShape::Container { points, width, .. } => {
+            // The original's container mass: a disc of radius r plus a 2r-wide strip per
+            // segment, its moment that of thin rods, its centre of mass the centroid of the
+            // enclosed polygon (not of the walls).
+            let r = width / 2.0;
+            let c = geom::centroid(points);
+            let mut area = std::f64::consts::PI * r * r;
+            let mut moment = 0.0;
+            for s in points.windows(2) {
+                let seg_area = 2.0 * r * (s[1] - s[0]).length();
+                area += seg_area;
+                moment += geom::moment_for_segment(seg_area * d, s[0] - c, s[1] - c);
+            }
+            let walls = geom::container_walls(points, *width).into_iter().map(Shape::Polygon).collect();
+            (walls, Some(points.clone()), c, geom::MassProps { mass: d * area, moment })
+        }
+    }
+}
+
+/// All shapes of a level at rest that a placed tool may not overlap: solid pieces, goal
+/// regions and container interiors (blocks are added by the caller).
+pub fn static_scene_shapes(level: &Level) -> Vec<(String, Shape)> {
+    let mut out = Vec::new();
+    for o in &level.objects {
+        let (pieces, region, _, _) = object_geometry(o);
+        for s in pieces {
+            out.push((o.name.clone(), s));
+        }
+        if let Some(r) = region {
+            out.push((o.name.clone(), Shape::Polygon(r)));
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn falling_ball_follows_gravity() {
+        let level = crate::catalog::load("Basic").unwrap();
+        let cfg = PhysicsConfig::default();
+        let mut w = World::new(&level, None, &cfg, None);
+        let ball = w.index_of("Ball").unwrap();
+        let y0 = w.pose(ball).y;
+        for _ in 0..10 {
+            w.step();
+        }
+        // The ball rests on the table: it must not fall through or fly off.
+        assert!((w.pose(ball).y - y0).abs() < 1.0);
+    }
+}
