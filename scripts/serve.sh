@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Builds the wasm module and serves the game on http://127.0.0.1:${PORT:-8080}/
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh build
+bash scripts/build-web.sh
+port="${PORT:-8080}"
+echo "Serving the game at http://127.0.0.1:${port}/  (Ctrl-C stops)"
+exec node www-tests/server.mjs web "$port"
