@@ -118,16 +118,8 @@ fn records<'a>(
 pub fn read_placements(file: &str, text: &str) -> Result<Vec<PlacementRow>, DataError> {
     let (t, recs) = records(file, text)?;
     let c = |n: &str| t.col(n);
-    let (id, trial, attempt, tool, x, y, time, sp) = (
-        c("ID")?,
-        c("Trial")?,
-        c("AttemptNum")?,
-        c("Tool")?,
-        c("PosX")?,
-        c("PosY")?,
-        c("Time")?,
-        c("SuccessPlace")?,
-    );
+    let (id, trial, attempt, tool, x, y, time, sp) =
+        (c("ID")?, c("Trial")?, c("AttemptNum")?, c("Tool")?, c("PosX")?, c("PosY")?, c("Time")?, c("SuccessPlace")?);
     let (st, order, robust) = (t.opt_col("SuccessTrial"), t.opt_col("TrialOrder"), t.opt_col("Robust"));
     let mut out = Vec::new();
     for (line, rec) in recs {
@@ -155,7 +147,11 @@ pub fn read_placements(file: &str, text: &str) -> Result<Vec<PlacementRow>, Data
 
 /// Reads model runs. Rows that cannot be read are errors unless `skip_broken`, in which case
 /// they are counted and returned separately (one published file has a few broken lines).
-pub fn read_model_rows(file: &str, text: &str, skip_broken: bool) -> Result<(Vec<ModelRow>, Vec<DataError>), DataError> {
+pub fn read_model_rows(
+    file: &str,
+    text: &str,
+    skip_broken: bool,
+) -> Result<(Vec<ModelRow>, Vec<DataError>), DataError> {
     let (t, recs) = records(file, text)?;
     let c = |n: &str| t.col(n);
     let (trial, idx, attempt, total, tool, x, y) =

@@ -207,7 +207,10 @@ pub fn inset(poly: &[Vec2], d: f64) -> Vec<Vec2> {
 pub enum Shape {
     /// Convex polygon (any winding).
     Polygon(Vec<Vec2>),
-    Circle { center: Vec2, radius: f64 },
+    Circle {
+        center: Vec2,
+        radius: f64,
+    },
 }
 
 impl Shape {
@@ -246,10 +249,9 @@ impl Shape {
                 }
                 (lo, hi)
             }
-            Shape::Circle { center, radius } => (
-                Vec2::new(center.x - radius, center.y - radius),
-                Vec2::new(center.x + radius, center.y + radius),
-            ),
+            Shape::Circle { center, radius } => {
+                (Vec2::new(center.x - radius, center.y - radius), Vec2::new(center.x + radius, center.y + radius))
+            }
         }
     }
 }
@@ -271,9 +273,7 @@ pub fn overlaps(a: &Shape, b: &Shape) -> bool {
     match (a, b) {
         (Shape::Polygon(p), Shape::Polygon(q)) => !separated_by_edge(p, q) && !separated_by_edge(q, p),
         (Shape::Polygon(p), Shape::Circle { center, radius })
-        | (Shape::Circle { center, radius }, Shape::Polygon(p)) => {
-            polygon_point_distance(p, *center) <= *radius
-        }
+        | (Shape::Circle { center, radius }, Shape::Polygon(p)) => polygon_point_distance(p, *center) <= *radius,
         (Shape::Circle { center: c1, radius: r1 }, Shape::Circle { center: c2, radius: r2 }) => {
             (*c1 - *c2).length_sq() <= (r1 + r2) * (r1 + r2)
         }
@@ -407,10 +407,7 @@ mod tests {
     #[test]
     fn convexity() {
         assert_eq!(check_convex(&[v(0.0, 0.0), v(1.0, 0.0)]), Err(PolygonDefect::TooFewVertices));
-        assert_eq!(
-            check_convex(&[v(0.0, 0.0), v(1.0, 1.0), v(2.0, 2.0)]),
-            Err(PolygonDefect::Degenerate)
-        );
+        assert_eq!(check_convex(&[v(0.0, 0.0), v(1.0, 1.0), v(2.0, 2.0)]), Err(PolygonDefect::Degenerate));
         let dart = [v(0.0, 0.0), v(2.0, 1.0), v(4.0, 0.0), v(2.0, 4.0)];
         assert_eq!(check_convex(&dart), Err(PolygonDefect::NonConvex));
         let bow = [v(0.0, 0.0), v(2.0, 2.0), v(2.0, 0.0), v(0.0, 2.0)];

@@ -30,12 +30,21 @@ pub struct Defaults {
 #[serde(tag = "type")]
 pub enum ObjectShape {
     /// A convex polygon in world coordinates.
-    Poly { vertices: Vec<Vec2> },
-    Ball { position: Vec2, radius: f64 },
+    Poly {
+        vertices: Vec<Vec2>,
+    },
+    Ball {
+        position: Vec2,
+        radius: f64,
+    },
     /// One body made of several convex polygons.
-    Compound { polys: Vec<Vec<Vec2>> },
+    Compound {
+        polys: Vec<Vec<Vec2>>,
+    },
     /// A sensor region (green); no physical presence.
-    Goal { vertices: Vec<Vec2> },
+    Goal {
+        vertices: Vec<Vec2>,
+    },
     /// A polyline with thick walls and an interior sensor (the polygon the points enclose).
     Container {
         points: Vec<Vec2>,
@@ -612,11 +621,8 @@ impl Parser<'_> {
             if polys.is_empty() {
                 return self.err(&loc, "a tool needs at least one polygon");
             }
-            let polys = polys
-                .iter()
-                .enumerate()
-                .map(|(j, p)| self.convex(p, &format!("{loc}[{j}]")))
-                .collect::<R<Vec<_>>>()?;
+            let polys =
+                polys.iter().enumerate().map(|(j, p)| self.convex(p, &format!("{loc}[{j}]"))).collect::<R<Vec<_>>>()?;
             out.push(Tool { name: name.clone(), polys });
         }
         if let Some((extra, _)) = entries.iter().find(|(k, _)| !order.contains(k)) {

@@ -139,7 +139,10 @@ fn run(cli: &Cli) -> Result<(), String> {
             let rows = data::read_placements(&placements.display().to_string(), &read(placements)?)
                 .map_err(|e| e.to_string())?;
             let rep = vtools::replay::replay(&rows, &cfg).map_err(|e| format!("{}: {e}", placements.display()))?;
-            println!("{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}", "level", "rows", "agree", "succ->succ", "fail->fail", "robust");
+            println!(
+                "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
+                "level", "rows", "agree", "succ->succ", "fail->fail", "robust"
+            );
             let line = |name: &str, a: &vtools::replay::Agreement| {
                 println!(
                     "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",

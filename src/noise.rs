@@ -69,11 +69,8 @@ impl CollisionNoise {
         let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
         if *user_data == 0 {
             let base = *restitution as f64;
-            let de = if self.sd_elasticity > 0.0 {
-                truncated_normal(&mut st.rng, self.sd_elasticity, -base)
-            } else {
-                0.0
-            };
+            let de =
+                if self.sd_elasticity > 0.0 { truncated_normal(&mut st.rng, self.sd_elasticity, -base) } else { 0.0 };
             if self.sd_direction > 0.0 {
                 let a = self.sd_direction * std_normal(&mut st.rng);
                 let (s, c) = (libm::sin(a) as f32, libm::cos(a) as f32);

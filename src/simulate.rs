@@ -33,7 +33,9 @@ pub enum Status {
     Solved,
     NotSolved,
     /// The placement was refused; nothing was simulated.
-    Invalid { reason: String },
+    Invalid {
+        reason: String,
+    },
 }
 
 impl Status {
