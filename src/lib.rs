@@ -11,10 +11,15 @@
 //!
 //! Modules: [`level`] (the authors' JSON schema), [`catalog`] (the built-in levels),
 //! [`geom`] (polygon math), [`world`] (the only module that uses rapier), [`placement`],
-//! [`goal`], [`simulate`] (the one stepping loop), [`noise`] (collision noise for the model).
+//! [`goal`], [`simulate`] (the one stepping loop), [`noise`] (collision noise for the model),
+//! [`scene`] (the game as the page plays it), [`agent`] (the SSUP model and its ablations).
+//! Data analysis: [`compare`] (model against human data, the paper's statistics) and, natively,
+//! [`plots`] (its SVG figures).
 
+pub mod agent;
 pub mod bench;
 pub mod catalog;
+pub mod compare;
 pub mod data;
 pub mod geom;
 pub mod goal;
@@ -23,7 +28,10 @@ pub mod level;
 pub mod noise;
 mod par;
 pub mod placement;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod plots;
 pub mod replay;
+pub mod scene;
 pub mod simulate;
 pub mod world;
 

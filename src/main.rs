@@ -26,6 +26,7 @@ enum Command {
     },
     /// Place one tool and print the outcome as JSON.
     Run {
+        /// A level id, or the path of a level file (.json).
         level: String,
         tool: String,
         #[arg(allow_hyphen_values = true)]
@@ -67,6 +68,64 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Compare model runs with human placements (paper's definitions): per-level solve rates
+    /// and placements, Pearson r and RMSE with bootstrap 95% intervals.
+    Compare {
+        #[arg(long, value_name = "CSV")]
+        model: PathBuf,
+        #[arg(long, value_name = "CSV")]
+        humans: PathBuf,
+        /// Write accuracy.svg, attempts.svg and curves.svg here.
+        #[arg(long, value_name = "DIR")]
+        plot: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Bootstrap resamples (0: no intervals).
+        #[arg(long, default_value_t = 1000)]
+        bootstrap: usize,
+    },
+    /// Run the model once on a level and print each event as one JSON line.
+    Agent {
+        /// A level id, or the path of a level file (.json).
+        level: String,
+        /// ssup, no-prior, no-sim, no-update or guessing.
+        #[arg(long, default_value = "ssup")]
+        model: String,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Agent parameters (JSON, any subset of the fields of AgentConfig).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+    /// Run the model many times per level (all cores) and write the runs in the authors'
+    /// schema (Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY).
+    Eval {
+        #[arg(long, default_value = "ssup")]
+        model: String,
+        /// original, validation, all, or level ids separated by commas.
+        #[arg(long, default_value = "original")]
+        levels: String,
+        #[arg(long, default_value_t = 250)]
+        runs: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long, value_name = "CSV")]
+        out: PathBuf,
+        /// Only the runs whose global index is i mod n (merge the shards with `vtools merge`).
+        #[arg(long, value_name = "i/n")]
+        shard: Option<String>,
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+    },
+    /// Join `vtools eval --shard` outputs into the file one unsharded run writes.
+    Merge {
+        #[arg(required = true, value_name = "CSV")]
+        shards: Vec<PathBuf>,
+        #[arg(long, value_name = "CSV")]
+        out: PathBuf,
+    },
 }
 
 /// The published human placements, found relative to the crate.
@@ -80,6 +139,15 @@ fn read(path: &Path) -> Result<String, String> {
 
 fn write(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// A built-in level id, or the path of a level file in the authors' schema.
+fn load_level(arg: &str) -> Result<vtools::Level, String> {
+    if arg.ends_with(".json") {
+        vtools::Level::from_json(arg, &read(Path::new(arg))?).map_err(|e| e.to_string())
+    } else {
+        catalog::load(arg).map_err(|e| e.to_string())
+    }
 }
 
 fn physics(cli: &Cli) -> Result<PhysicsConfig, String> {
@@ -117,7 +185,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             }
         }
         Command::Run { level, tool, x, y, trajectory, every } => {
-            let lv = catalog::load(level).map_err(|e| e.to_string())?;
+            let lv = load_level(level)?;
             if lv.tool(tool).is_none() {
                 return Err(format!("unknown tool '{tool}' (level {level} has {})", lv.tool_names().join(", ")));
             }
@@ -236,6 +304,151 @@ fn run(cli: &Cli) -> Result<(), String> {
                 println!("{}", serde_json::json!({ "step": step, "levels": all }));
             }
         }
+        Command::Compare { model, humans, plot, json, seed, bootstrap } => {
+            compare_cmd(model, humans, plot.as_deref(), *json, *seed, *bootstrap)?;
+        }
+        Command::Agent { level, model, seed, config } => {
+            use vtools::agent::{Agent, Model};
+            let model: Model = model.parse().map_err(|e: vtools::agent::AgentError| e.to_string())?;
+            let mut agent = Agent::with_physics(load_level(level)?, model, agent_config(config)?, *seed, cfg)
+                .map_err(|e| e.to_string())?;
+            loop {
+                let e = agent.step();
+                println!("{}", serde_json::to_string(&e).map_err(|e| e.to_string())?);
+                if e.is_terminal() {
+                    break;
+                }
+            }
+        }
+        Command::Eval { model, levels, runs, seed, out, shard, config } => {
+            eval_cmd(model, levels, *runs, *seed, out, shard.as_deref(), config, cfg)?;
+        }
+        Command::Merge { shards, out } => {
+            let files = shards.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<Vec<_>, String>>()?;
+            write(out, &vtools::agent::eval::merge(&files).map_err(|e| e.to_string())?)?;
+        }
+    }
+    Ok(())
+}
+
+fn agent_config(path: &Option<PathBuf>) -> Result<vtools::agent::AgentConfig, String> {
+    match path {
+        None => Ok(vtools::agent::AgentConfig::default()),
+        Some(p) => vtools::agent::AgentConfig::from_json(&read(p)?).map_err(|e| format!("{}: {e}", p.display())),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn eval_cmd(
+    model: &str,
+    levels: &str,
+    runs: usize,
+    seed: u64,
+    out: &Path,
+    shard: Option<&str>,
+    config: &Option<PathBuf>,
+    physics: PhysicsConfig,
+) -> Result<(), String> {
+    use vtools::agent::eval::{self, EvalSpec, Shard};
+    let model = model.parse().map_err(|e: vtools::agent::AgentError| e.to_string())?;
+    let shard = shard.map(|s| s.parse::<Shard>()).transpose().map_err(|e| e.to_string())?;
+    let ids = catalog::resolve(levels).map_err(|e| e.to_string())?;
+    let cfg = agent_config(config)?;
+    let max_attempts = cfg.max_attempts;
+    let spec = EvalSpec { levels: eval::catalog_order(&ids), model, cfg, physics, runs, seed, shard };
+    let total = eval::jobs(spec.levels.len(), runs, shard).len();
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} elapsed, eta {eta}")
+            .map_err(|e| e.to_string())?,
+    );
+    let start = std::time::Instant::now();
+    let res = eval::eval(&spec, &|| bar.inc(1)).map_err(|e| e.to_string())?;
+    bar.finish_and_clear();
+    let secs = start.elapsed().as_secs_f64();
+    write(out, &res.csv(max_attempts))?;
+    let n = res.runs.len();
+    let solved = res.runs.iter().filter(|r| r.solved).count();
+    let physics_runs = res.sims + res.placements;
+    let threads = rayon::current_num_threads();
+    println!(
+        "{n} runs ({solved} solved) on {} level(s), {} simulations + {} placements in {secs:.1} s: \
+         {:.0} simulations/s, {:.3} s per run ({:.3} thread-s per run on {threads} threads)",
+        spec.levels.len(),
+        res.sims,
+        res.placements,
+        physics_runs as f64 / secs.max(1e-9),
+        secs / (n.max(1) as f64),
+        secs * threads as f64 / (n.max(1) as f64),
+    );
+    Ok(())
+}
+
+fn ci(c: Option<[f64; 2]>) -> String {
+    c.map(|[a, b]| format!("[{a:.3}, {b:.3}]")).unwrap_or_default()
+}
+
+fn compare_cmd(
+    model: &Path,
+    humans: &Path,
+    plot: Option<&Path>,
+    json: bool,
+    seed: u64,
+    bootstrap: usize,
+) -> Result<(), String> {
+    use vtools::compare;
+    let (m, h) = (model.display().to_string(), humans.display().to_string());
+    let opts = compare::Options { bootstrap, seed };
+    let (cmp, skipped) =
+        compare::compare_csv(&h, &read(humans)?, &m, &read(model)?, &opts).map_err(|e| e.to_string())?;
+    if !skipped.is_empty() {
+        eprintln!("compare: skipped {} unreadable line(s) of {m}", skipped.len());
+        for e in &skipped {
+            eprintln!("  {e}");
+        }
+    }
+    if !cmp.inconsistent_runs.is_empty() {
+        eprintln!(
+            "compare: {} run(s) of {m} disagree on TotalAttempts across rows; used each run's first row",
+            cmp.inconsistent_runs.len()
+        );
+    }
+    if !cmp.human_only.is_empty() || !cmp.model_only.is_empty() {
+        eprintln!(
+            "compare: levels left out (not in both files): humans only {:?}, model only {:?}",
+            cmp.human_only, cmp.model_only
+        );
+    }
+    println!(
+        "{:<14} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}",
+        "level", "people", "runs", "human %", "model %", "human n", "model n"
+    );
+    for (k, s) in &cmp.levels {
+        println!(
+            "{:<14} {:>6} {:>6} {:>8} {:>8} {:>8.2} {:>8.2}",
+            k,
+            s.participants,
+            s.runs,
+            pct(Some(s.human_accuracy)),
+            pct(Some(s.model_accuracy)),
+            s.human_attempts,
+            s.model_attempts
+        );
+    }
+    let r = |r: Option<f64>| r.map(|r| format!("{r:.3}")).unwrap_or_else(|| "undefined".into());
+    println!("{} levels, {bootstrap} bootstrap resamples (seed {seed}), 95% intervals in brackets", cmp.levels.len());
+    for (name, f) in [("accuracy", &cmp.accuracy), ("attempts", &cmp.attempts)] {
+        println!("{name:<9} r {} {}  RMSE {:.3} {}", r(f.r), ci(f.r_ci), f.rmse, ci(f.rmse_ci));
+    }
+    let a = &cmp.mean_attempts;
+    println!("mean attempts  human {:.3} {}  model {:.3} {}", a.human, ci(a.human_ci), a.model, ci(a.model_ci));
+    if let Some(dir) = plot {
+        for p in vtools::plots::write_all(&cmp, dir).map_err(|e| e.to_string())? {
+            eprintln!("compare: wrote {}", p.display());
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string(&cmp).map_err(|e| e.to_string())?);
     }
     Ok(())
 }

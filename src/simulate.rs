@@ -105,8 +105,10 @@ pub struct Simulation {
     ticks: u32,
     steps: u32,
     finished: Option<Status>,
-    /// All bodies asleep: the remaining ticks need no physics.
+    /// All bodies asleep or at rest: the remaining ticks need no physics.
     frozen: bool,
+    /// Consecutive ticks at rest (see `PhysicsConfig::rest_speed`).
+    rest_ticks: u32,
 }
 
 impl Simulation {
@@ -124,6 +126,7 @@ impl Simulation {
             steps: 0,
             finished: None,
             frozen: false,
+            rest_ticks: 0,
         }
     }
 
@@ -148,7 +151,12 @@ impl Simulation {
             on_step(&self.world);
         }
         if !self.frozen {
-            self.frozen = self.cfg.sleep && self.world.all_asleep();
+            if self.cfg.rest_speed > 0.0 {
+                let at_rest = self.world.max_point_speed() < self.cfg.rest_speed;
+                self.rest_ticks = if at_rest { self.rest_ticks + 1 } else { 0 };
+            }
+            self.frozen = (self.cfg.sleep && self.world.all_asleep())
+                || (self.cfg.rest_speed > 0.0 && self.rest_ticks >= self.cfg.rest_ticks);
         }
         self.clock += self.cfg.tick_s;
         self.ticks += 1;

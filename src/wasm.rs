@@ -2,7 +2,7 @@
 //! serde-wasm-bindgen. Each function converts its arguments, calls the core once, and
 //! converts the result back; errors become `JsError`, never a panic.
 
-use crate::{catalog, simulate};
+use crate::{catalog, scene, simulate};
 use wasm_bindgen::prelude::*;
 
 #[wasm_bindgen(start)]
@@ -12,6 +12,10 @@ pub fn start() {
 
 fn to_js<T: serde::Serialize>(v: &T) -> Result<JsValue, JsError> {
     v.serialize(&serde_wasm_bindgen::Serializer::json_compatible()).map_err(|e| JsError::new(&e.to_string()))
+}
+
+fn err(e: impl std::fmt::Display) -> JsError {
+    JsError::new(&e.to_string())
 }
 
 /// The built-in levels: `[{id, group, pair}]`.
@@ -24,8 +28,84 @@ pub fn levels() -> Result<JsValue, JsError> {
 /// the trajectory recorded every `every` steps.
 #[wasm_bindgen(js_name = runPlacement)]
 pub fn run_placement(level: &str, tool: &str, x: f64, y: f64, every: u32) -> Result<JsValue, JsError> {
-    let lv = catalog::load(level).map_err(|e| JsError::new(&e.to_string()))?;
+    let lv = catalog::load(level).map_err(err)?;
     let action = simulate::Action::new(tool, x, y);
     let (outcome, traj) = simulate::simulate_recorded(&lv, Some(&action), &crate::PhysicsConfig::default(), every);
     to_js(&serde_json::json!({ "outcome": outcome, "digest": traj.digest() }))
+}
+
+/// One level being played (see `scene::Game`); JS frees it with `free()`.
+#[wasm_bindgen]
+pub struct Game {
+    inner: scene::Game,
+}
+
+#[wasm_bindgen]
+impl Game {
+    /// A built-in level by id.
+    #[wasm_bindgen(constructor)]
+    pub fn new(level: &str) -> Result<Game, JsError> {
+        Ok(Game { inner: scene::Game::from_id(level, &crate::PhysicsConfig::default()).map_err(err)? })
+    }
+
+    /// A level file's text (the authors' schema); `file` names it in error messages.
+    #[wasm_bindgen(js_name = fromJson)]
+    pub fn from_json(file: &str, json: &str) -> Result<Game, JsError> {
+        Ok(Game { inner: scene::Game::from_json(file, json, &crate::PhysicsConfig::default()).map_err(err)? })
+    }
+
+    /// Everything to draw: `{id, width, height, background, objects, blocks, tools, goal,
+    /// success_text, bodies}`.
+    pub fn scene(&self) -> Result<JsValue, JsError> {
+        to_js(&self.inner.scene())
+    }
+
+    /// `{valid, reason, what}`: the placement check the simulation uses.
+    pub fn check(&self, tool: &str, x: f64, y: f64) -> Result<JsValue, JsError> {
+        to_js(&self.inner.check(tool, x, y))
+    }
+
+    /// Places a tool and starts the run; `{valid, reason, what}` (a refusal changes nothing).
+    pub fn place(&mut self, tool: &str, x: f64, y: f64) -> Result<JsValue, JsError> {
+        to_js(&self.inner.place(tool, x, y).map_err(err)?)
+    }
+
+    /// One 0.1 s tick: `{phase: idle|running|solved|failed, time, ticks}`.
+    pub fn tick(&mut self) -> Result<JsValue, JsError> {
+        to_js(&self.inner.tick())
+    }
+
+    /// Runs to the end; the outcome `{status, time_s, steps}`.
+    pub fn finish(&mut self) -> Result<JsValue, JsError> {
+        to_js(&self.inner.finish())
+    }
+
+    /// x, y, angle per dynamic body (the placed tool last).
+    pub fn frame(&self) -> Vec<f32> {
+        self.inner.frame()
+    }
+
+    /// The poses after each physics step of the last tick, `stepsPerTick` frames.
+    #[wasm_bindgen(js_name = stepFrames)]
+    pub fn step_frames(&self) -> Vec<f32> {
+        self.inner.step_frames().to_vec()
+    }
+
+    #[wasm_bindgen(getter, js_name = stepsPerTick)]
+    pub fn steps_per_tick(&self) -> u32 {
+        self.inner.steps_per_tick()
+    }
+
+    #[wasm_bindgen(getter, js_name = tickSeconds)]
+    pub fn tick_seconds(&self) -> f64 {
+        self.inner.tick_seconds()
+    }
+
+    pub fn phase(&self) -> Result<JsValue, JsError> {
+        to_js(&self.inner.phase())
+    }
+
+    pub fn reset(&mut self) {
+        self.inner.reset()
+    }
 }

@@ -56,8 +56,26 @@ pub struct PhysicsConfig {
     pub sleep_linear_threshold: f32,
     /// Seconds below the threshold before a body sleeps.
     pub sleep_time: f32,
+    /// Added to every contact's separation (px) before solving: the original lets shapes
+    /// sink this far into each other before pushing them apart (chipmunk's collision slop).
+    pub contact_slop: f32,
+    /// On the step a contact starts with an approaching velocity, raise its friction by the
+    /// factor (1 + restitution). The original solves the bounce inside its iterations, so the
+    /// friction limit (mu x accumulated normal impulse) includes the bounce impulse; rapier adds
+    /// the bounce after solving friction.
+    pub bounce_friction: bool,
+    /// End a run early once every dynamic body has moved slower than this (px/s, at its
+    /// farthest point) for `rest_ticks` consecutive ticks: a world at rest stays at rest, so
+    /// the outcome is already decided. 0 disables. Checked against full runs on the human data.
+    pub rest_speed: f64,
+    pub rest_ticks: u32,
     /// Two solid shapes "touch" (SpecificTouch) when closer than this (px).
     pub touch_distance: f64,
+    /// Start every body with one step of gravity taken off its velocity. The original
+    /// engine moves bodies with the previous step's velocity (positions, then collisions,
+    /// then velocities); rapier integrates velocities first. Shifting the initial velocity by
+    /// one step makes rapier's positions follow the original's update order exactly.
+    pub chipmunk_step_order: bool,
 }
 
 impl Default for PhysicsConfig {
@@ -86,7 +104,12 @@ impl Default for PhysicsConfig {
             sleep: true,
             sleep_linear_threshold: 0.05,
             sleep_time: 0.5,
+            contact_slop: 0.0,
+            bounce_friction: false,
+            rest_speed: 0.0,
+            rest_ticks: 10,
             touch_distance: 0.1,
+            chipmunk_step_order: true,
         }
     }
 }
@@ -115,6 +138,8 @@ struct Body {
     static_pos: Vec2,
     /// Cumulative (unwrapped) angle.
     angle: f64,
+    /// Farthest distance of the body's shapes from its position.
+    extent: f64,
 }
 
 /// The pose of a body, as the original engine reports it: x, y of the body position (ball
@@ -129,14 +154,44 @@ pub struct Pose2 {
 
 struct Hooks {
     noise: Option<CollisionNoise>,
+    slop: f32,
+    bounce_friction: bool,
+}
+
+impl Hooks {
+    fn active(&self) -> bool {
+        self.noise.is_some() || self.slop != 0.0 || self.bounce_friction
+    }
 }
 
 impl PhysicsHooks for Hooks {
     fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
-        if let (Some(noise), Some(m)) = (&self.noise, context.rigid_mut()) {
+        let (b1, b2) = (context.rigid_body1, context.rigid_body2);
+        let bodies = context.bodies;
+        let Some(m) = context.rigid_mut() else { return };
+        if let Some(noise) = &self.noise {
             let mut n = [m.normal.x, m.normal.y];
             noise.perturb(&mut n, m.restitution, m.user_data);
             *m.normal = Vector::new(n[0], n[1]);
+        }
+        if self.bounce_friction && *m.restitution > 0.0 {
+            let vel = |h: Option<RigidBodyHandle>, p: Vector| {
+                h.and_then(|h| bodies.get(h)).map(|rb| rb.velocity_at_point(p)).unwrap_or(Vector::ZERO)
+            };
+            let normal = *m.normal;
+            let impact = m.solver_contacts.iter().any(|c| {
+                let cid = c.contact_indices()[0] as usize;
+                let fresh = m.manifold.points.get(cid).is_some_and(|p| p.data.impulse == 0.0);
+                fresh && (vel(b2, c.anchor2) - vel(b1, c.anchor1)).dot(normal) < -1.0
+            });
+            if impact {
+                *m.friction *= 1.0 + *m.restitution;
+            }
+        }
+        if self.slop != 0.0 {
+            for c in m.solver_contacts.iter_mut() {
+                c.dist += self.slop;
+            }
         }
     }
 }
@@ -196,12 +251,17 @@ impl World {
             multibody_joints: MultibodyJointSet::new(),
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
-            hooks: Hooks { noise: noise.map(CollisionNoise::new) },
+            hooks: Hooks {
+                noise: noise.map(CollisionNoise::new),
+                slop: cfg.contact_slop,
+                bounce_friction: cfg.bounce_friction,
+            },
             bodies: Vec::new(),
             dynamic: Vec::new(),
         };
+        let g = if cfg.chipmunk_step_order { Vec2::new(0.0, -level.gravity * cfg.dt) } else { Vec2::ZERO };
         for o in &level.objects {
-            w.add_object(o, cfg);
+            w.add_object(o, cfg, g);
         }
         if let Some(p) = placed {
             let d = &level.defaults;
@@ -214,18 +274,18 @@ impl World {
                 elasticity: d.elasticity,
                 velocity: Vec2::ZERO,
             };
-            w.add_object(&tool, cfg);
+            w.add_object(&tool, cfg, g);
         }
         w
     }
 
-    fn add_object(&mut self, o: &Object, cfg: &PhysicsConfig) {
+    fn add_object(&mut self, o: &Object, cfg: &PhysicsConfig, gravity_step: Vec2) {
         // Solid pieces in world coordinates, the body position, and the mass properties in
         // the original engine's conventions.
         let (pieces, region, pos, mass) = object_geometry(o);
         let index = self.bodies.len();
         let is_static = o.is_static();
-        let hooks = if self.hooks.noise.is_some() { ActiveHooks::MODIFY_SOLVER_CONTACTS } else { ActiveHooks::empty() };
+        let hooks = if self.hooks.active() { ActiveHooks::MODIFY_SOLVER_CONTACTS } else { ActiveHooks::empty() };
         let solid = |s: &Shape, pos: Vec2| -> Option<ColliderBuilder> {
             let b = match s {
                 Shape::Circle { center, radius } => {
@@ -260,13 +320,14 @@ impl World {
                 region,
                 static_pos: pos,
                 angle: 0.0,
+                extent: 0.0,
             });
             return;
         }
         let is_ball = matches!(o.shape, ObjectShape::Ball { .. });
         let mut rb = RigidBodyBuilder::dynamic()
             .translation(v32(pos))
-            .linvel(v32(o.velocity))
+            .linvel(v32(o.velocity - gravity_step))
             .additional_mass_properties(MassProperties::new(Vector::ZERO, mass.mass as f32, mass.moment as f32))
             .can_sleep(cfg.sleep)
             .ccd_enabled(cfg.ccd_balls && is_ball)
@@ -280,10 +341,19 @@ impl World {
             }
         }
         self.dynamic.push(index);
+        let shapes: Vec<Shape> = pieces.iter().map(|s| s.translated(-pos)).collect();
+        let extent = shapes
+            .iter()
+            .map(|s| match s {
+                Shape::Polygon(p) => p.iter().map(|v| v.length()).fold(0.0, f64::max),
+                Shape::Circle { center, radius } => center.length() + radius,
+            })
+            .fold(0.0, f64::max);
         self.bodies.push(Body {
             name: o.name.clone(),
             handle: Some(handle),
-            shapes: pieces.iter().map(|s| s.translated(-pos)).collect(),
+            extent,
+            shapes,
             region: region.map(|r| r.iter().map(|&v| v - pos).collect()),
             static_pos: pos,
             angle: 0.0,
@@ -330,6 +400,18 @@ impl World {
             Some(h) => self.rigid_bodies[h].is_sleeping(),
             None => true,
         })
+    }
+
+    /// The fastest speed of any point of any dynamic body (px/s).
+    pub fn max_point_speed(&self) -> f64 {
+        self.dynamic
+            .iter()
+            .filter_map(|&i| {
+                let b = &self.bodies[i];
+                let rb = &self.rigid_bodies[b.handle?];
+                Some(rb.linvel().length() as f64 + (rb.angvel() as f64).abs() * b.extent)
+            })
+            .fold(0.0, f64::max)
     }
 
     pub fn len(&self) -> usize {

@@ -1,0 +1,605 @@
+//! The SSUP model (Sample, Simulate, Update; Allen, Smith & Tenenbaum 2020, Algorithm 1) and
+//! its ablations, as an incremental state machine: [`Agent::step`] does one unit of work (one
+//! scored sample, one proposal, one counterfactual or one real attempt) and returns an
+//! [`AgentEvent`], so a browser can show the model thinking and the CLI can print the same
+//! JSON lines.
+//!
+//! 1. Sample: `n_init_per_tool` prior samples per tool, each scored by `n_sims` noisy
+//!    simulations, initialise the policy by REINFORCE.
+//! 2. Loop: propose from the policy (from the prior with probability `epsilon`), score it;
+//!    above `threshold` act on it, else update with the imagined reward; after
+//!    `max_proposals` proposals without acting, act on the best imagined action not tried yet.
+//!    A real attempt uses the game's noiseless physics; a failure updates the policy with the
+//!    observed reward and the two other tools are imagined at the same position and learnt
+//!    from too.
+//! 3. Stop on success or after `max_attempts` placements.
+//!
+//! Determinism: every decision comes from one ChaCha8 stream seeded by the caller (noisy
+//! simulations get seeds drawn from it); math is libm's; nothing reads a clock. The same
+//! seed gives the same events natively and in wasm.
+
+pub mod eval;
+pub mod models;
+pub mod policy;
+pub mod prior;
+pub mod reward;
+
+pub use models::Model;
+
+use crate::catalog::CatalogError;
+use crate::data::DataError;
+use crate::level::Level;
+use crate::noise::NoiseRng;
+use crate::placement::PlacementChecker;
+use crate::simulate::Action;
+use crate::world::PhysicsConfig;
+use models::Sampler;
+use policy::Policy;
+use prior::{Prior, Proposer};
+use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+
+/// Everything that can go wrong in the agent, its evaluation and its files.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AgentError {
+    #[error("unknown model '{0}' (models: ssup, no-prior, no-sim, no-update, guessing)")]
+    UnknownModel(String),
+    #[error("level {level}: no movable object for the object-based prior")]
+    NoMovableObject { level: String },
+    #[error("level {level} has no tools")]
+    NoTools { level: String },
+    #[error("level {level}: no valid placement of tool {tool} found in {tries} samples")]
+    NoValidPlacement { level: String, tool: String, tries: usize },
+    #[error("agent config: {0}")]
+    Config(String),
+    #[error("bad shard '{0}' (expected i/n with 0 <= i < n)")]
+    Shard(String),
+    #[error("{0}")]
+    Merge(String),
+    #[error(transparent)]
+    Catalog(#[from] CatalogError),
+    #[error(transparent)]
+    Data(#[from] DataError),
+}
+
+/// Every parameter of the model, with the defaults of `shared/notes/ssup.md` (parameters
+/// marked there as re-implementation consensus, and the learning rate, were chosen on the
+/// original levels: see the README). Missing JSON fields take the default.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AgentConfig {
+    /// Noisy simulations per scored action.
+    pub n_sims: usize,
+    /// T: proposals without acting before acting on the best imagined action.
+    pub max_proposals: usize,
+    /// Act on a proposal whose mean imagined reward exceeds this.
+    pub threshold: f64,
+    /// Probability of proposing from the prior instead of the policy.
+    pub epsilon: f64,
+    /// REINFORCE step size (parameters in units of `policy_sd`).
+    pub learning_rate: f64,
+    /// Largest change of a log-sd in one update.
+    pub max_step: f64,
+    /// Prior samples per tool that initialise the policy.
+    pub n_init_per_tool: usize,
+    /// Prior: x uniform over the object's x-extent widened by this on each side (px).
+    pub prior_x_margin: f64,
+    /// Prior: sd of y around the object's centre (px), truncated to the scene.
+    pub prior_y_sd: f64,
+    /// Samples drawn at most to find one valid placement.
+    pub max_resample: usize,
+    /// Policy start: every tool's mean (px) and sd (px), uniform tool weights.
+    pub policy_mean: [f64; 2],
+    pub policy_sd: f64,
+    /// Bounds kept on the policy's sds (px).
+    pub policy_sd_min: f64,
+    pub policy_sd_max: f64,
+    /// Collision noise of the internal model: contact-normal rotation sd (rad) and
+    /// restitution sd.
+    pub sd_direction: f64,
+    pub sd_elasticity: f64,
+    /// Placements before giving up.
+    pub max_attempts: usize,
+}
+
+impl Default for AgentConfig {
+    fn default() -> Self {
+        AgentConfig {
+            n_sims: 4,
+            max_proposals: 5,
+            threshold: 0.5,
+            epsilon: 0.2,
+            learning_rate: 0.5,
+            max_step: 0.5,
+            n_init_per_tool: 3,
+            prior_x_margin: 20.0,
+            prior_y_sd: 200.0,
+            max_resample: 1000,
+            policy_mean: [300.0, 300.0],
+            policy_sd: 50.0,
+            policy_sd_min: 5.0,
+            policy_sd_max: 300.0,
+            sd_direction: 0.1,
+            sd_elasticity: 0.1,
+            max_attempts: 11,
+        }
+    }
+}
+
+impl AgentConfig {
+    /// Parses a JSON config; missing fields take their defaults, unknown fields are errors.
+    pub fn from_json(text: &str) -> Result<AgentConfig, AgentError> {
+        let c: AgentConfig = serde_json::from_str(text).map_err(|e| AgentError::Config(e.to_string()))?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    pub fn validate(&self) -> Result<(), AgentError> {
+        let bad = |m: &str| Err(AgentError::Config(m.to_string()));
+        if self.n_sims == 0 {
+            return bad("n_sims must be at least 1");
+        }
+        if self.max_attempts == 0 || self.max_proposals == 0 || self.max_resample == 0 {
+            return bad("max_attempts, max_proposals and max_resample must be at least 1");
+        }
+        if !(0.0..=1.0).contains(&self.epsilon) {
+            return bad("epsilon must be within [0, 1]");
+        }
+        if !(self.policy_sd > 0.0 && self.policy_sd_min > 0.0 && self.policy_sd_min <= self.policy_sd_max) {
+            return bad("policy sds must be positive with policy_sd_min <= policy_sd_max");
+        }
+        let finite = [
+            self.threshold,
+            self.learning_rate,
+            self.max_step,
+            self.prior_x_margin,
+            self.prior_y_sd,
+            self.policy_mean[0],
+            self.policy_mean[1],
+            self.sd_direction,
+            self.sd_elasticity,
+        ];
+        if finite.iter().any(|v| !v.is_finite()) || self.learning_rate < 0.0 || self.prior_y_sd <= 0.0 {
+            return bad("parameters must be finite, learning_rate >= 0 and prior_y_sd > 0");
+        }
+        Ok(())
+    }
+}
+
+/// Where a proposal came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Source {
+    Policy,
+    Prior,
+    Uniform,
+}
+
+/// Why an action was taken in the world.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reason {
+    /// Its imagined reward exceeded the threshold.
+    Threshold,
+    /// `max_proposals` passed without acting: the best imagined action so far.
+    Best,
+    /// A model without simulation acts on its proposals.
+    Direct,
+}
+
+/// What one [`Agent::step`] did. `sims` is the number of internal simulations so far.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum AgentEvent {
+    /// An initial prior sample, scored by simulation.
+    PriorSample {
+        tool: String,
+        x: f64,
+        y: f64,
+        reward: f64,
+        sims: u64,
+    },
+    /// A proposal of the loop, scored by simulation.
+    Proposal {
+        tool: String,
+        x: f64,
+        y: f64,
+        reward: f64,
+        source: Source,
+        sims: u64,
+    },
+    /// After a failed attempt: another tool imagined at the same position.
+    Simulated {
+        tool: String,
+        x: f64,
+        y: f64,
+        reward: f64,
+        sims: u64,
+    },
+    /// A placement in the world (noiseless physics); `attempt` counts from 1.
+    Action {
+        attempt: usize,
+        tool: String,
+        x: f64,
+        y: f64,
+        solved: bool,
+        reward: f64,
+        reason: Reason,
+        sims: u64,
+    },
+    Solved {
+        attempts: usize,
+        sims: u64,
+    },
+    GaveUp {
+        attempts: usize,
+        sims: u64,
+    },
+}
+
+impl AgentEvent {
+    pub fn is_terminal(&self) -> bool {
+        matches!(self, AgentEvent::Solved { .. } | AgentEvent::GaveUp { .. })
+    }
+}
+
+/// A placement made in the world.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Attempt {
+    pub tool: String,
+    pub x: f64,
+    pub y: f64,
+    pub solved: bool,
+}
+
+#[derive(Clone, Debug)]
+struct Candidate {
+    tool: usize,
+    x: f64,
+    y: f64,
+    reward: f64,
+}
+
+enum Work {
+    Act(Candidate, Reason),
+    Imagine { tool: usize, x: f64, y: f64 },
+}
+
+pub struct Agent {
+    level: Level,
+    model: Model,
+    cfg: AgentConfig,
+    physics: PhysicsConfig,
+    rng: ChaCha8Rng,
+    checker: PlacementChecker,
+    proposer: Proposer,
+    policy: Policy,
+    /// d_min without a tool (`None` when the goal object is the tool itself).
+    baseline: Option<f64>,
+    /// Initial samples drawn so far (their tools go round-robin).
+    init_done: usize,
+    work: VecDeque<Work>,
+    /// Imagined actions not yet tried in the world.
+    candidates: Vec<Candidate>,
+    since_action: usize,
+    /// Has the policy learnt from a positive reward yet? Until then the no-sim model, which
+    /// has no imagined rewards to start from, proposes from the prior.
+    informed: bool,
+    attempts: Vec<Attempt>,
+    sims: u64,
+    finished: Option<AgentEvent>,
+}
+
+impl Agent {
+    /// A new run of `model` on `level` with the default physics.
+    pub fn new(level: Level, model: Model, cfg: AgentConfig, seed: u64) -> Result<Agent, AgentError> {
+        Agent::with_physics(level, model, cfg, seed, PhysicsConfig::default())
+    }
+
+    /// A new run with the caller's physics (the same settings the game uses).
+    pub fn with_physics(
+        level: Level,
+        model: Model,
+        cfg: AgentConfig,
+        seed: u64,
+        physics: PhysicsConfig,
+    ) -> Result<Agent, AgentError> {
+        cfg.validate()?;
+        if level.tools.is_empty() {
+            return Err(AgentError::NoTools { level: level.id.clone() });
+        }
+        let checker = PlacementChecker::new(&level);
+        let proposer = match model.sampler() {
+            Sampler::Prior => Proposer::Prior(Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y_sd)?),
+            Sampler::Uniform => Proposer::Uniform { width: level.dims.x, height: level.dims.y },
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Fail now, not mid-run, on a level where some tool cannot be placed at all.
+        for t in &level.tools {
+            if proposer.sample_valid(&mut rng, &checker, &t.name, cfg.max_resample * 10).is_none() {
+                return Err(AgentError::NoValidPlacement {
+                    level: level.id.clone(),
+                    tool: t.name.clone(),
+                    tries: cfg.max_resample * 10,
+                });
+            }
+        }
+        let policy = Policy::new(
+            level.tools.len(),
+            cfg.policy_mean,
+            cfg.policy_sd,
+            (cfg.policy_sd_min, cfg.policy_sd_max),
+            (level.dims.x, level.dims.y),
+        );
+        let mut agent = Agent {
+            level,
+            model,
+            cfg,
+            physics,
+            rng,
+            checker,
+            proposer,
+            policy,
+            baseline: None,
+            init_done: 0,
+            work: VecDeque::new(),
+            candidates: Vec::new(),
+            since_action: 0,
+            informed: false,
+            attempts: Vec::new(),
+            sims: 0,
+            finished: None,
+        };
+        let m = reward::measure(&agent.checker, &agent.level, None, &agent.physics, None, false)
+            .expect("a run without a placement needs no placement check");
+        agent.sims += 1;
+        agent.baseline = m.d_min.is_finite().then_some(m.d_min);
+        Ok(agent)
+    }
+
+    pub fn model(&self) -> Model {
+        self.model
+    }
+
+    pub fn level(&self) -> &Level {
+        &self.level
+    }
+
+    pub fn config(&self) -> &AgentConfig {
+        &self.cfg
+    }
+
+    pub fn policy(&self) -> &Policy {
+        &self.policy
+    }
+
+    /// d_min of the run without a tool, the reward's normaliser.
+    pub fn baseline(&self) -> Option<f64> {
+        self.baseline
+    }
+
+    /// Placements made so far, in order.
+    pub fn attempts(&self) -> &[Attempt] {
+        &self.attempts
+    }
+
+    /// Internal simulations run so far (including the no-action run).
+    pub fn sims(&self) -> u64 {
+        self.sims
+    }
+
+    pub fn is_done(&self) -> bool {
+        self.finished.is_some()
+    }
+
+    pub fn solved(&self) -> bool {
+        self.attempts.last().is_some_and(|a| a.solved)
+    }
+
+    /// Steps until the run ends; returns the terminal event.
+    pub fn run(&mut self) -> AgentEvent {
+        loop {
+            let e = self.step();
+            if e.is_terminal() {
+                return e;
+            }
+        }
+    }
+
+    /// Does one unit of work. Once the run is over, returns its terminal event again.
+    pub fn step(&mut self) -> AgentEvent {
+        if let Some(e) = &self.finished {
+            return e.clone();
+        }
+        if let Some(w) = self.work.pop_front() {
+            return match w {
+                Work::Act(c, reason) => self.act(c, reason),
+                Work::Imagine { tool, x, y } => self.imagine(tool, x, y),
+            };
+        }
+        if self.attempts.len() >= self.cfg.max_attempts {
+            return self.finish();
+        }
+        let n_init = if self.model.simulates() { self.cfg.n_init_per_tool * self.level.tools.len() } else { 0 };
+        if self.init_done < n_init {
+            let tool = self.init_done % self.level.tools.len();
+            self.init_done += 1;
+            return self.prior_sample(tool);
+        }
+        if !self.model.simulates() {
+            let (tool, x, y, _) = self.propose();
+            return self.act(Candidate { tool, x, y, reward: 0.0 }, Reason::Direct);
+        }
+        self.proposal()
+    }
+
+    fn finish(&mut self) -> AgentEvent {
+        let (attempts, sims) = (self.attempts.len(), self.sims);
+        let e =
+            if self.solved() { AgentEvent::Solved { attempts, sims } } else { AgentEvent::GaveUp { attempts, sims } };
+        self.finished = Some(e.clone());
+        e
+    }
+
+    fn tool_name(&self, k: usize) -> String {
+        self.level.tools[k].name.clone()
+    }
+
+    /// A valid placement of tool `k` from the model's sampler; never fails: Agent::new
+    /// checked that every tool has valid placements, and the search only widens here.
+    fn sample_tool(&mut self, k: usize) -> (f64, f64) {
+        let name = &self.level.tools[k].name;
+        let tries = self.cfg.max_resample;
+        if let Some(p) = self.proposer.sample_valid(&mut self.rng, &self.checker, name, tries) {
+            return p;
+        }
+        let uniform = Proposer::Uniform { width: self.level.dims.x, height: self.level.dims.y };
+        loop {
+            if let Some(p) = uniform.sample_valid(&mut self.rng, &self.checker, name, tries) {
+                return p;
+            }
+        }
+    }
+
+    /// A proposal: from the policy, or (probability epsilon, or before the policy has learnt
+    /// anything, or for models without a policy) from the sampler with a uniform tool.
+    fn propose(&mut self) -> (usize, f64, f64, Source) {
+        let sampler_source = match self.model.sampler() {
+            Sampler::Prior => Source::Prior,
+            Sampler::Uniform => Source::Uniform,
+        };
+        let use_policy = self.model.updates()
+            && (self.informed || self.model.simulates())
+            && self.rng.random::<f64>() >= self.cfg.epsilon;
+        if use_policy {
+            for _ in 0..self.cfg.max_resample {
+                let (k, x, y) = self.policy.sample(&mut self.rng);
+                if self.checker.check(&self.level.tools[k].name, x, y).is_ok() {
+                    return (k, x, y, Source::Policy);
+                }
+            }
+        }
+        let k = prior::index(&mut self.rng, self.level.tools.len());
+        let (x, y) = self.sample_tool(k);
+        (k, x, y, sampler_source)
+    }
+
+    /// Mean reward of `n_sims` noisy simulations of tool `k` at (x, y).
+    fn score(&mut self, k: usize, x: f64, y: f64) -> f64 {
+        let action = Action::new(self.tool_name(k), x, y);
+        let mut total = 0.0;
+        for _ in 0..self.cfg.n_sims {
+            let noise = NoiseRng {
+                sd_direction: self.cfg.sd_direction,
+                sd_elasticity: self.cfg.sd_elasticity,
+                seed: self.rng.next_u64(),
+            };
+            self.sims += 1;
+            match reward::measure(&self.checker, &self.level, Some(&action), &self.physics, Some(noise), true) {
+                Ok(m) => total += reward::reward(&m, self.baseline),
+                // Callers only score valid placements; an invalid one is worth nothing.
+                Err(_) => return 0.0,
+            }
+        }
+        total / self.cfg.n_sims as f64
+    }
+
+    fn learn(&mut self, k: usize, x: f64, y: f64, r: f64) {
+        if self.model.updates() {
+            self.policy.update(k, x, y, r, self.cfg.learning_rate, self.cfg.max_step);
+            if r > 0.0 {
+                self.informed = true;
+            }
+        }
+    }
+
+    fn prior_sample(&mut self, k: usize) -> AgentEvent {
+        let (x, y) = self.sample_tool(k);
+        let reward = self.score(k, x, y);
+        self.learn(k, x, y, reward);
+        self.candidates.push(Candidate { tool: k, x, y, reward });
+        AgentEvent::PriorSample { tool: self.tool_name(k), x, y, reward, sims: self.sims }
+    }
+
+    fn proposal(&mut self) -> AgentEvent {
+        let (k, x, y, source) = self.propose();
+        let reward = self.score(k, x, y);
+        let c = Candidate { tool: k, x, y, reward };
+        if reward > self.cfg.threshold {
+            self.work.push_back(Work::Act(c, Reason::Threshold));
+        } else {
+            self.learn(k, x, y, reward);
+            self.candidates.push(c);
+            self.since_action += 1;
+            if self.since_action >= self.cfg.max_proposals {
+                let best = self.take_best();
+                self.work.push_back(Work::Act(best, Reason::Best));
+            }
+        }
+        AgentEvent::Proposal { tool: self.tool_name(k), x, y, reward, source, sims: self.sims }
+    }
+
+    /// Removes and returns the best imagined action not tried yet (first of equals).
+    fn take_best(&mut self) -> Candidate {
+        let mut best: Option<usize> = None;
+        for (i, c) in self.candidates.iter().enumerate() {
+            if best.is_none_or(|b| c.reward > self.candidates[b].reward) {
+                best = Some(i);
+            }
+        }
+        match best {
+            Some(i) => self.candidates.remove(i),
+            None => {
+                let (k, x, y, _) = self.propose();
+                Candidate { tool: k, x, y, reward: 0.0 }
+            }
+        }
+    }
+
+    fn act(&mut self, c: Candidate, reason: Reason) -> AgentEvent {
+        let tool = self.tool_name(c.tool);
+        let action = Action::new(tool.clone(), c.x, c.y);
+        let m = reward::measure(&self.checker, &self.level, Some(&action), &self.physics, None, false)
+            .expect("the agent only acts on checked placements");
+        let reward = reward::reward(&m, self.baseline);
+        self.attempts.push(Attempt { tool: tool.clone(), x: c.x, y: c.y, solved: m.solved });
+        self.since_action = 0;
+        // An action tried in the world is no longer a candidate (the world is deterministic).
+        self.candidates.retain(|o| !(o.tool == c.tool && o.x == c.x && o.y == c.y));
+        if m.solved {
+            self.work.clear();
+        } else {
+            self.learn(c.tool, c.x, c.y, reward);
+            if self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
+                for k in 0..self.level.tools.len() {
+                    if k != c.tool && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
+                        self.work.push_back(Work::Imagine { tool: k, x: c.x, y: c.y });
+                    }
+                }
+            }
+        }
+        let e = AgentEvent::Action {
+            attempt: self.attempts.len(),
+            tool,
+            x: c.x,
+            y: c.y,
+            solved: m.solved,
+            reward,
+            reason,
+            sims: self.sims,
+        };
+        if m.solved {
+            self.finish();
+        }
+        e
+    }
+
+    fn imagine(&mut self, k: usize, x: f64, y: f64) -> AgentEvent {
+        let reward = self.score(k, x, y);
+        self.learn(k, x, y, reward);
+        self.candidates.push(Candidate { tool: k, x, y, reward });
+        AgentEvent::Simulated { tool: self.tool_name(k), x, y, reward, sims: self.sims }
+    }
+}

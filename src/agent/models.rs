@@ -1,0 +1,76 @@
+//! The named models: the full SSUP model and the paper's ablations, each a set of switches
+//! the one agent loop in `mod.rs` reads.
+
+use super::AgentError;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Model {
+    /// Sample (object-based prior), simulate (noisy internal model), update (REINFORCE).
+    Ssup,
+    /// Proposals uniform over the scene instead of the object-based prior.
+    NoPrior,
+    /// No internal simulation: act on proposals, learn from real outcomes only.
+    NoSim,
+    /// Prior and simulation, but the policy never changes: proposals always come from the prior.
+    NoUpdate,
+    /// Uniformly random valid placements, nothing learnt.
+    Guessing,
+}
+
+/// Where proposals come from when they are not drawn from the policy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sampler {
+    /// The object-based prior.
+    Prior,
+    /// Uniform valid placements over the scene.
+    Uniform,
+}
+
+impl Model {
+    pub const ALL: [Model; 5] = [Model::Ssup, Model::NoPrior, Model::NoSim, Model::NoUpdate, Model::Guessing];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Model::Ssup => "ssup",
+            Model::NoPrior => "no-prior",
+            Model::NoSim => "no-sim",
+            Model::NoUpdate => "no-update",
+            Model::Guessing => "guessing",
+        }
+    }
+
+    /// The proposal distribution used for initial samples and epsilon-exploration.
+    pub fn sampler(self) -> Sampler {
+        match self {
+            Model::NoPrior | Model::Guessing => Sampler::Uniform,
+            Model::Ssup | Model::NoSim | Model::NoUpdate => Sampler::Prior,
+        }
+    }
+
+    /// Does the model score proposals with noisy internal simulations before acting?
+    pub fn simulates(self) -> bool {
+        matches!(self, Model::Ssup | Model::NoPrior | Model::NoUpdate)
+    }
+
+    /// Does the model learn a policy (REINFORCE updates)?
+    pub fn updates(self) -> bool {
+        matches!(self, Model::Ssup | Model::NoPrior | Model::NoSim)
+    }
+}
+
+impl fmt::Display for Model {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for Model {
+    type Err = AgentError;
+    fn from_str(s: &str) -> Result<Model, AgentError> {
+        Model::ALL.iter().copied().find(|m| m.as_str() == s).ok_or_else(|| AgentError::UnknownModel(s.to_string()))
+    }
+}

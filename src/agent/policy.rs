@@ -1,0 +1,168 @@
+//! The policy: a Gaussian mixture over (tool, x, y): softmax tool weights and one
+//! axis-aligned 2-D Gaussian per tool, learnt by REINFORCE (Williams 1992):
+//! theta += lr * r * grad log pi(a), with the analytic gradient of [`Policy::grad_log_prob`].
+//!
+//! Parameters per tool k: the logit w_k, the mean m_k and the log standard deviation s_k,
+//! positions measured in units of `scale` px (the starting sd), so that every parameter
+//! starts on the same footing and one learning rate serves them all. Vanilla REINFORCE on a
+//! Gaussian takes mean steps proportional to 1/sd^2 and log-sd steps proportional to the
+//! squared z-score, so one far-off sample could throw the policy across the scene: a mean
+//! never moves past the action that pulled it, log-sd steps are capped (`max_step`), sds are
+//! kept within bounds and means within the scene.
+//!
+//! Only libm transcendental functions are used, so native and wasm builds agree bit for bit.
+
+use crate::noise::std_normal;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Parameters per tool in the flat vector: w, m_x, m_y, s_x, s_y.
+pub const PER_TOOL: usize = 5;
+
+const LN_2PI: f64 = 1.8378770664093453;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Policy {
+    /// `PER_TOOL` parameters per tool, tool-major.
+    pub theta: Vec<f64>,
+    /// Length unit of means and sds (px).
+    pub scale: f64,
+    /// Bounds on the sds (px) and on the means (the scene, px).
+    pub sd_min: f64,
+    pub sd_max: f64,
+    pub width: f64,
+    pub height: f64,
+}
+
+impl Policy {
+    /// Uniform tool weights, every tool's Gaussian at `mean` (px) with sd `sd` (px).
+    pub fn new(tools: usize, mean: [f64; 2], sd: f64, bounds: (f64, f64), scene: (f64, f64)) -> Policy {
+        let scale = sd;
+        let mut theta = Vec::with_capacity(tools * PER_TOOL);
+        for _ in 0..tools {
+            theta.extend_from_slice(&[0.0, mean[0] / scale, mean[1] / scale, 0.0, 0.0]);
+        }
+        Policy { theta, scale, sd_min: bounds.0, sd_max: bounds.1, width: scene.0, height: scene.1 }
+    }
+
+    pub fn tools(&self) -> usize {
+        self.theta.len() / PER_TOOL
+    }
+
+    /// Tool probabilities (softmax of the logits).
+    pub fn weights(&self) -> Vec<f64> {
+        softmax(&self.logits())
+    }
+
+    fn logits(&self) -> Vec<f64> {
+        (0..self.tools()).map(|k| self.theta[k * PER_TOOL]).collect()
+    }
+
+    /// Mean of tool `k` (px).
+    pub fn mean(&self, k: usize) -> [f64; 2] {
+        let t = &self.theta[k * PER_TOOL..];
+        [t[1] * self.scale, t[2] * self.scale]
+    }
+
+    /// Standard deviations of tool `k` (px).
+    pub fn sd(&self, k: usize) -> [f64; 2] {
+        let t = &self.theta[k * PER_TOOL..];
+        [libm::exp(t[3]) * self.scale, libm::exp(t[4]) * self.scale]
+    }
+
+    /// Draws (tool, x, y); validity is the caller's business.
+    pub fn sample(&self, rng: &mut ChaCha8Rng) -> (usize, f64, f64) {
+        let w = self.weights();
+        let u = rng.random::<f64>();
+        let mut k = w.len() - 1;
+        let mut acc = 0.0;
+        for (i, p) in w.iter().enumerate() {
+            acc += p;
+            if u < acc {
+                k = i;
+                break;
+            }
+        }
+        let (m, s) = (self.mean(k), self.sd(k));
+        let x = m[0] + s[0] * std_normal(rng);
+        let y = m[1] + s[1] * std_normal(rng);
+        (k, x, y)
+    }
+
+    /// log pi(tool, x, y) under parameters `theta` (a density over px).
+    pub fn log_prob_with(&self, theta: &[f64], tool: usize, x: f64, y: f64) -> f64 {
+        let logits: Vec<f64> = (0..self.tools()).map(|k| theta[k * PER_TOOL]).collect();
+        let t = &theta[tool * PER_TOOL..(tool + 1) * PER_TOOL];
+        let mut lp = t[0] - log_sum_exp(&logits);
+        for (d, v) in [x, y].into_iter().enumerate() {
+            let s = t[3 + d];
+            let z = (v / self.scale - t[1 + d]) / libm::exp(s);
+            lp += -0.5 * LN_2PI - s - libm::log(self.scale) - 0.5 * z * z;
+        }
+        lp
+    }
+
+    pub fn log_prob(&self, tool: usize, x: f64, y: f64) -> f64 {
+        self.log_prob_with(&self.theta, tool, x, y)
+    }
+
+    /// The analytic gradient of log pi(tool, x, y) with respect to `theta`:
+    /// d/dw_j = [j = k] - p_j; d/dm_kd = z_d / sd_kd; d/ds_kd = z_d^2 - 1 (units of `scale`).
+    pub fn grad_log_prob(&self, tool: usize, x: f64, y: f64) -> Vec<f64> {
+        let mut g = vec![0.0; self.theta.len()];
+        for (j, p) in self.weights().into_iter().enumerate() {
+            g[j * PER_TOOL] = if j == tool { 1.0 - p } else { -p };
+        }
+        let t = &self.theta[tool * PER_TOOL..(tool + 1) * PER_TOOL];
+        for (d, v) in [x, y].into_iter().enumerate() {
+            let sd = libm::exp(t[3 + d]);
+            let z = (v / self.scale - t[1 + d]) / sd;
+            g[tool * PER_TOOL + 1 + d] = z / sd;
+            g[tool * PER_TOOL + 3 + d] = z * z - 1.0;
+        }
+        g
+    }
+
+    /// One REINFORCE step for action (tool, x, y) with reward `r`: theta += lr r grad.
+    /// Safeguards, applied to the step afterwards: a mean never moves past the action
+    /// itself, a log-sd changes by at most `max_step` per update, and sds and means stay
+    /// within bounds.
+    pub fn update(&mut self, tool: usize, x: f64, y: f64, r: f64, lr: f64, max_step: f64) {
+        if r == 0.0 || lr == 0.0 {
+            return;
+        }
+        let g = self.grad_log_prob(tool, x, y);
+        let mut step: Vec<f64> = g.iter().map(|gi| lr * r * gi).collect();
+        let base = tool * PER_TOOL;
+        for (d, v) in [x, y].into_iter().enumerate() {
+            let gap = (v / self.scale - self.theta[base + 1 + d]).abs();
+            step[base + 1 + d] = step[base + 1 + d].clamp(-gap, gap);
+            if max_step > 0.0 {
+                step[base + 3 + d] = step[base + 3 + d].clamp(-max_step, max_step);
+            }
+        }
+        for (t, s) in self.theta.iter_mut().zip(step) {
+            *t += s;
+        }
+        let (lo, hi) = (libm::log(self.sd_min / self.scale), libm::log(self.sd_max / self.scale));
+        let (w, h) = (self.width / self.scale, self.height / self.scale);
+        for k in 0..self.tools() {
+            let t = &mut self.theta[k * PER_TOOL..(k + 1) * PER_TOOL];
+            t[1] = t[1].clamp(0.0, w);
+            t[2] = t[2].clamp(0.0, h);
+            t[3] = t[3].clamp(lo, hi);
+            t[4] = t[4].clamp(lo, hi);
+        }
+    }
+}
+
+fn log_sum_exp(v: &[f64]) -> f64 {
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    m + libm::log(v.iter().map(|x| libm::exp(x - m)).sum::<f64>())
+}
+
+fn softmax(v: &[f64]) -> Vec<f64> {
+    let l = log_sum_exp(v);
+    v.iter().map(|x| libm::exp(x - l)).collect()
+}

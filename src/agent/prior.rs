@@ -1,0 +1,145 @@
+//! Where placements are proposed before anything is learnt.
+//!
+//! The object-based prior (paper): pick a movable (blue or red) object uniformly, x uniform
+//! over its x-extent widened by a margin on each side, y from N(object centre y, sd)
+//! truncated to the scene, so tools land above or below the objects that can be moved.
+//! Placements that collide are resampled. The uniform sampler (the `no-prior` and `guessing`
+//! models) draws x and y uniformly over the scene instead.
+//!
+//! All draws come from the caller's ChaCha8 stream through integer-exact or libm-based
+//! arithmetic, so native and wasm builds propose the same placements.
+
+use super::AgentError;
+use crate::level::Level;
+use crate::noise::std_normal;
+use crate::placement::PlacementChecker;
+use crate::world::{PhysicsConfig, World};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// A uniform index in 0..n (n > 0), the same on 32- and 64-bit targets.
+pub fn index(rng: &mut ChaCha8Rng, n: usize) -> usize {
+    ((rng.random::<f64>() * n as f64) as usize).min(n - 1)
+}
+
+/// Uniform in [lo, hi).
+pub fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.random::<f64>()
+}
+
+/// A movable object's extent at rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Extent {
+    pub name: String,
+    pub x_min: f64,
+    pub x_max: f64,
+    pub y_min: f64,
+    pub y_max: f64,
+    /// Body position (y of the ball centre / area centroid).
+    pub y_centre: f64,
+}
+
+/// The object-based prior of one level.
+#[derive(Clone, Debug)]
+pub struct Prior {
+    pub objects: Vec<Extent>,
+    pub width: f64,
+    pub height: f64,
+    pub x_margin: f64,
+    pub y_sd: f64,
+}
+
+impl Prior {
+    /// The movable objects of `level` as they are before anything moves.
+    pub fn new(level: &Level, physics: &PhysicsConfig, x_margin: f64, y_sd: f64) -> Result<Prior, AgentError> {
+        let world = World::new(level, None, physics, None);
+        let mut objects = Vec::new();
+        for &i in world.dynamic_bodies() {
+            let shapes = world.shapes(i);
+            if shapes.is_empty() {
+                continue;
+            }
+            let (mut lo_x, mut lo_y, mut hi_x, mut hi_y) =
+                (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+            for s in &shapes {
+                let (lo, hi) = s.aabb();
+                lo_x = lo_x.min(lo.x);
+                lo_y = lo_y.min(lo.y);
+                hi_x = hi_x.max(hi.x);
+                hi_y = hi_y.max(hi.y);
+            }
+            objects.push(Extent {
+                name: world.name(i).to_string(),
+                x_min: lo_x,
+                x_max: hi_x,
+                y_min: lo_y,
+                y_max: hi_y,
+                y_centre: world.pose(i).y,
+            });
+        }
+        if objects.is_empty() {
+            return Err(AgentError::NoMovableObject { level: level.id.clone() });
+        }
+        Ok(Prior { objects, width: level.dims.x, height: level.dims.y, x_margin, y_sd })
+    }
+
+    /// One candidate point (not yet checked for validity).
+    pub fn sample_point(&self, rng: &mut ChaCha8Rng) -> (f64, f64) {
+        let o = &self.objects[index(rng, self.objects.len())];
+        let x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin).clamp(0.0, self.width);
+        // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely loops.
+        let mut y = None;
+        for _ in 0..64 {
+            let v = o.y_centre + self.y_sd * std_normal(rng);
+            if v > 0.0 && v < self.height {
+                y = Some(v);
+                break;
+            }
+        }
+        let y = y.unwrap_or_else(|| uniform(rng, 0.0, self.height));
+        (x, y)
+    }
+
+    /// Is `x` within the prior's reach of some movable object?
+    pub fn near_object(&self, x: f64) -> bool {
+        self.objects.iter().any(|o| x >= o.x_min - self.x_margin && x <= o.x_max + self.x_margin)
+    }
+}
+
+/// How proposals are drawn before the policy has anything to say.
+#[derive(Clone, Debug)]
+pub enum Proposer {
+    Prior(Prior),
+    /// Uniform over the scene (width, height).
+    Uniform {
+        width: f64,
+        height: f64,
+    },
+}
+
+impl Proposer {
+    pub fn sample_point(&self, rng: &mut ChaCha8Rng) -> (f64, f64) {
+        match self {
+            Proposer::Prior(p) => p.sample_point(rng),
+            Proposer::Uniform { width, height } => (uniform(rng, 0.0, *width), uniform(rng, 0.0, *height)),
+        }
+    }
+
+    /// A valid placement of `tool`: points are drawn until one passes the placement check,
+    /// at most `tries` times.
+    pub fn sample_valid(
+        &self,
+        rng: &mut ChaCha8Rng,
+        checker: &PlacementChecker,
+        tool: &str,
+        tries: usize,
+    ) -> Option<(f64, f64)> {
+        for _ in 0..tries {
+            let (x, y) = self.sample_point(rng);
+            if checker.check(tool, x, y).is_ok() {
+                return Some((x, y));
+            }
+        }
+        None
+    }
+}

@@ -1,0 +1,582 @@
+// Experiment mode (?experiment=1): consent, instructions with the Intro level, the level
+// sequence, the finish page. Everything a participant does is saved in localStorage after
+// each change, so a reload or a crash resumes at the same level with nothing lost.
+
+import { protocolSequence, listSequence, randomId } from './prng.js';
+import { Store, markTrialSolved, postWithRetry, jatosSubmit, downloadLinks, safeName } from './log.js';
+
+export const DEFAULT_CONFIG = {
+  title: 'Virtual Tools',
+  // "protocol" (the paper's experiment 1), "validation" (the 10 levels of experiment 2), or
+  // a list of level ids.
+  levels: 'protocol',
+  // Shuffle an explicit list (or "validation") with the participant's seed.
+  shuffle: true,
+  // The level played with the instructions; null skips it.
+  intro: 'Intro',
+  // Seconds on a level before Next unlocks without a solution.
+  timeLimitS: 120,
+  completionCode: null,
+  redirectUrl: null,
+  declineRedirectUrl: null,
+  resultsUrl: null,
+  // Paragraphs of the consent page.
+  consent: [
+    'This study is about how people solve physical puzzles. You will play short levels of a game in which you ' +
+      'place a tool into a scene and watch what physics does with it. It takes about 20 to 30 minutes.',
+    'We record where and when you place tools in each level, together with the anonymous identifier you came ' +
+      'with. We do not record anything else about you. Participation is voluntary: you may stop at any time by ' +
+      'closing this window.',
+    'By pressing "I agree" you confirm that you are at least 18 years old and agree to take part.',
+  ],
+  contact: null,
+  // Level-time speed-up: for testing the page only; participants play at 1.
+  speed: 1,
+  // How long a failed try stays on screen before the level resets (ms).
+  autoResetMs: 1500,
+};
+
+const VALIDATION = ['Balance', 'Basic_v2', 'Collapse', 'Falling_v2', 'Launch_v2', 'Remove', 'Shove', 'Spiky',
+  'Table_v2', 'Trap'];
+
+export class ConfigError extends Error {}
+
+/** Checks a configuration object against the known level ids; every problem is named. */
+export function validateConfig(raw, knownIds, source = 'configuration') {
+  const fail = (msg) => {
+    throw new ConfigError(`${source}: ${msg}`);
+  };
+  if (raw == null || typeof raw !== 'object' || Array.isArray(raw)) fail('expected a JSON object');
+  const cfg = { ...DEFAULT_CONFIG };
+  for (const [k, v] of Object.entries(raw)) {
+    if (k.startsWith('_') || k === 'comment') continue; // room for the researcher's notes
+    if (!(k in DEFAULT_CONFIG)) fail(`unknown setting '${k}' (known: ${Object.keys(DEFAULT_CONFIG).join(', ')})`);
+    cfg[k] = v;
+  }
+  const known = new Set(knownIds);
+  const str = (k, nullable = true) => {
+    if ((cfg[k] == null && nullable) || typeof cfg[k] === 'string') return;
+    fail(`'${k}' must be a string${nullable ? ' or null' : ''}, got ${JSON.stringify(cfg[k])}`);
+  };
+  if (Array.isArray(cfg.levels)) {
+    if (cfg.levels.length === 0) fail("'levels' is an empty list");
+    cfg.levels.forEach((id, i) => {
+      if (typeof id !== 'string') fail(`'levels[${i}]' must be a level id, got ${JSON.stringify(id)}`);
+      if (!known.has(id)) fail(`'levels[${i}]': '${id}' is not a level (known: ${knownIds.join(', ')})`);
+    });
+  } else if (cfg.levels !== 'protocol' && cfg.levels !== 'validation') {
+    fail(`'levels' must be "protocol", "validation" or a list of level ids, got ${JSON.stringify(cfg.levels)}`);
+  }
+  if (typeof cfg.shuffle !== 'boolean') fail(`'shuffle' must be true or false`);
+  str('intro');
+  if (cfg.intro != null && !known.has(cfg.intro)) fail(`'intro': '${cfg.intro}' is not a level`);
+  for (const k of ['timeLimitS', 'speed', 'autoResetMs']) {
+    if (typeof cfg[k] !== 'number' || !Number.isFinite(cfg[k]) || cfg[k] < 0) fail(`'${k}' must be a number >= 0`);
+  }
+  if (cfg.speed <= 0) fail(`'speed' must be positive`);
+  for (const k of ['title', 'completionCode', 'redirectUrl', 'declineRedirectUrl', 'resultsUrl', 'contact']) str(k);
+  for (const k of ['redirectUrl', 'declineRedirectUrl', 'resultsUrl']) {
+    if (cfg[k] != null) {
+      try {
+        new URL(cfg[k], location.href);
+      } catch {
+        fail(`'${k}' is not a URL: ${cfg[k]}`);
+      }
+    }
+  }
+  if (!Array.isArray(cfg.consent) || cfg.consent.some((p) => typeof p !== 'string')) {
+    fail(`'consent' must be a list of paragraphs (strings)`);
+  }
+  return cfg;
+}
+
+/** Loads the configuration: `?config=URL`, else experiment.json next to the page. */
+export async function loadConfig(params, knownIds) {
+  const url = params.get('config') ?? 'experiment.json';
+  let res;
+  try {
+    res = await fetch(url, { cache: 'no-store' });
+  } catch (e) {
+    throw new ConfigError(`could not load the experiment configuration ${url}: ${e.message}`);
+  }
+  if (!res.ok) throw new ConfigError(`could not load the experiment configuration ${url}: ${res.status} ${res.statusText}`);
+  let raw;
+  try {
+    raw = await res.json();
+  } catch (e) {
+    throw new ConfigError(`${url}: not valid JSON (${e.message})`);
+  }
+  return { config: validateConfig(raw, knownIds, url), source: url };
+}
+
+/** The main level sequence for a participant (the Intro level is not part of it). */
+export function sequenceFor(cfg, pid) {
+  if (cfg.levels === 'protocol') return protocolSequence(pid);
+  const ids = cfg.levels === 'validation' ? VALIDATION : cfg.levels;
+  return listSequence(pid, ids, cfg.shuffle);
+}
+
+const ANON_KEY = 'vtools:anonymous-participant';
+
+/** Participant, study and session ids from the URL (Prolific's names, or `participant`). */
+export function identify(params) {
+  const studyId = params.get('STUDY_ID') || null;
+  const sessionId = params.get('SESSION_ID') || null;
+  let pid = params.get('PROLIFIC_PID') || params.get('participant') || null;
+  let anonymous = false;
+  if (!pid) {
+    anonymous = true;
+    try {
+      pid = localStorage.getItem(ANON_KEY);
+      if (!pid) {
+        pid = randomId();
+        localStorage.setItem(ANON_KEY, pid);
+      }
+    } catch {
+      pid = randomId();
+    }
+  }
+  return { pid, studyId, sessionId, anonymous };
+}
+
+export class Experiment {
+  /**
+   * @param {object} o  wasm, player (LevelPlayer), ui (elements), config, configSource, ids,
+   *                    onFatal
+   */
+  constructor(o) {
+    Object.assign(this, o);
+    this.store = new Store(`vtools:session:${this.ids.studyId ?? '-'}:${this.ids.pid}`);
+    this.unlockTimer = 0;
+  }
+
+  // ----- state ------------------------------------------------------------------------
+
+  fresh() {
+    const c = this.config;
+    return {
+      v: 1,
+      pid: this.ids.pid,
+      studyId: this.ids.studyId,
+      sessionId: this.ids.sessionId,
+      configSource: this.configSource,
+      config: c,
+      sequence: sequenceFor(c, this.ids.pid),
+      intro: c.intro,
+      phase: 'consent',
+      level: null,
+      rows: [],
+      events: [],
+      startedAt: new Date().toISOString(),
+      finishedAt: null,
+      upload: { done: false, error: null, via: null },
+      userAgent: navigator.userAgent,
+    };
+  }
+
+  save() {
+    if (!this.store.save(this.state)) this.warn(`Your progress ${this.store.error}. Please do not reload this page.`);
+  }
+
+  warn(text) {
+    this.ui.warning.textContent = text;
+    this.ui.warning.hidden = !text;
+  }
+
+  /** The document that is downloaded or uploaded. */
+  doc() {
+    const s = this.state;
+    return {
+      participant: s.pid, studyId: s.studyId, sessionId: s.sessionId, startedAt: s.startedAt, finishedAt: s.finishedAt,
+      configSource: s.configSource, config: s.config, intro: s.intro, sequence: s.sequence, userAgent: s.userAgent,
+      rows: s.rows, events: s.events,
+    };
+  }
+
+  levelAt(order) {
+    const s = this.state;
+    return order === 0 ? s.intro : s.sequence[order - 1];
+  }
+
+  event(type, detail = {}) {
+    const s = this.state;
+    const lv = s.level;
+    s.events.push({
+      ID: s.pid, Trial: lv?.id ?? '', TrialOrder: lv?.order ?? '', Event: type, Tool: detail.tool ?? '',
+      Detail: detail.text ?? '', Time: lv ? Date.now() - lv.startedAt : '', Timestamp: new Date().toISOString(),
+      StudyID: s.studyId ?? '', SessionID: s.sessionId ?? '', Mode: 'experiment',
+    });
+  }
+
+  // ----- flow -------------------------------------------------------------------------
+
+  start() {
+    const stored = this.store.load();
+    if (this.store.error) this.warn(`Note: ${this.store.error}.`);
+    if (stored && stored.v === 1 && stored.pid === this.ids.pid) {
+      this.state = stored;
+      this.completePending();
+      this.event('resume', { text: stored.phase });
+      this.save();
+    } else {
+      this.state = this.fresh();
+      this.event('session_start');
+      this.save();
+    }
+    this.player.onEvent = (type, d) => this.onPlayer(type, d);
+    this.show();
+  }
+
+  /** Placements whose run was cut short by a reload: their outcome is computed now with the
+   * same simulation (deterministic), marked RunEnd = interrupted. */
+  completePending() {
+    for (const r of this.state.rows) {
+      if (r.RunEnd !== 'pending') continue;
+      const g = new this.wasm.Game(r.Trial);
+      try {
+        const placed = g.place(r.Tool, r.PosX, r.PosY);
+        r.SuccessPlace = placed.valid && g.finish().status === 'solved';
+        r.RunEnd = 'interrupted';
+      } finally {
+        g.free();
+      }
+    }
+  }
+
+  show() {
+    const s = this.state;
+    document.title = s.config.title;
+    this.ui.title.textContent = s.config.title;
+    clearTimeout(this.unlockTimer);
+    switch (s.phase) {
+      case 'consent': return this.showConsent();
+      case 'instructions': return this.showInstructions();
+      case 'ready': return this.showReady();
+      case 'level': return this.showLevel();
+      case 'finish': return this.showFinish();
+      case 'declined': return this.showDeclined();
+      default: throw new Error(`unknown experiment phase '${s.phase}' in the saved session`);
+    }
+  }
+
+  go(phase) {
+    this.state.phase = phase;
+    this.save();
+    this.show();
+  }
+
+  page(phaseName, title, paragraphs, buttons) {
+    const ui = this.ui;
+    ui.game.hidden = true;
+    ui.next.hidden = true;
+    ui.progress.textContent = '';
+    ui.attemptsBox.hidden = true;
+    const p = ui.page;
+    p.hidden = false;
+    p.dataset.page = phaseName;
+    p.replaceChildren();
+    const card = document.createElement('div');
+    card.className = 'card';
+    const h = document.createElement('h1');
+    h.textContent = title;
+    card.append(h);
+    for (const t of paragraphs) {
+      if (t instanceof Node) {
+        card.append(t);
+        continue;
+      }
+      const el = document.createElement('p');
+      el.textContent = t;
+      card.append(el);
+    }
+    const row = document.createElement('div');
+    row.className = 'actions';
+    for (const [label, id, fn, cls] of buttons) {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.id = id;
+      b.textContent = label;
+      b.className = cls ?? 'primary';
+      b.addEventListener('click', fn);
+      row.append(b);
+    }
+    card.append(row);
+    p.append(card);
+    card.querySelector('button.primary')?.focus();
+    return card;
+  }
+
+  showConsent() {
+    const c = this.state.config;
+    const paras = [...c.consent];
+    if (c.contact) paras.push(`Questions: ${c.contact}`);
+    this.page('consent', 'Consent', paras, [
+      ['I agree', 'consent-yes', () => {
+        this.event('consent', { text: 'agree' });
+        this.go('instructions');
+      }],
+      ['I do not agree', 'consent-no', () => {
+        this.event('consent', { text: 'decline' });
+        this.go('declined');
+      }, 'secondary'],
+    ]);
+  }
+
+  showDeclined() {
+    const url = this.state.config.declineRedirectUrl;
+    this.page('declined', 'Thank you', ['You chose not to take part. You may close this window now.'],
+      url ? [['Return', 'decline-return', () => location.assign(url)]] : []);
+  }
+
+  showInstructions() {
+    const s = this.state;
+    const n = s.sequence.length;
+    const limit = formatDuration(s.config.timeLimitS);
+    const legend = document.createElement('ul');
+    legend.className = 'legend';
+    for (const [cls, text] of [
+      ['black', 'Black objects are fixed in place.'],
+      ['blue', 'Blue objects can move.'],
+      ['red', 'Red objects must reach the green goal.'],
+      ['green', 'Green areas are goals.'],
+      ['grey', 'Tools cannot be placed in grey areas.'],
+    ]) {
+      const li = document.createElement('li');
+      const sw = document.createElement('span');
+      sw.className = `swatch ${cls}`;
+      li.append(sw, text);
+      legend.append(li);
+    }
+    const paras = [
+      `In this game you will see ${n} levels. In each, your goal is written above the scene, usually: get the red ` +
+        'object into the green goal.',
+      'Beside the scene are three tools. Choose one, then click (or tap) in the scene to place it. The tool drops ' +
+        'in at that spot and everything moves under gravity. A tool cannot overlap other objects.',
+      legend,
+      'You can try as many times as you like. Each try counts as an attempt, so think before you place. Reset ' +
+        `stops a try. The Next button unlocks when you solve the level or after ${limit}.`,
+    ];
+    if (s.intro) paras.push('First, a practice level to try it out.');
+    this.page('instructions', 'How to play', paras, [
+      [s.intro ? 'Start the practice level' : 'Start', 'instructions-start', () => {
+        if (s.intro) this.enterLevel(0);
+        else this.enterLevel(1);
+      }],
+    ]);
+  }
+
+  showReady() {
+    const n = this.state.sequence.length;
+    this.page('ready', 'Well done', [
+      `That was the practice. Now the experiment starts: ${n} levels, one after the other.`,
+      'Try to solve each level in as few attempts as you can.',
+    ], [['Start the experiment', 'ready-start', () => this.enterLevel(1)]]);
+  }
+
+  enterLevel(order) {
+    const s = this.state;
+    s.level = { id: this.levelAt(order), order, startedAt: Date.now(), solved: false, timeUp: false, attempts: 0 };
+    s.phase = 'level';
+    this.event('level_start');
+    this.save();
+    this.show();
+  }
+
+  showLevel() {
+    const s = this.state;
+    const lv = s.level;
+    const ui = this.ui;
+    ui.page.hidden = true;
+    ui.game.hidden = false;
+    ui.attemptsBox.hidden = false;
+    ui.next.hidden = false;
+    ui.progress.textContent = lv.order === 0 ? 'Practice level' : `Level ${lv.order} of ${s.sequence.length}`;
+    ui.progress.dataset.order = String(lv.order);
+    this.player.load(lv.id, { attempts: lv.attempts, locked: lv.solved });
+    this.player.lockOnSolve = true;
+    this.updateNext();
+    this.onLayout?.();
+  }
+
+  unlocked() {
+    const lv = this.state.level;
+    return lv.solved || Date.now() - lv.startedAt >= this.state.config.timeLimitS * 1000;
+  }
+
+  updateNext() {
+    const lv = this.state.level;
+    const ui = this.ui;
+    clearTimeout(this.unlockTimer);
+    const open = this.unlocked();
+    ui.next.disabled = !open;
+    ui.next.dataset.unlocked = String(open);
+    ui.next.textContent = lv.order === this.state.sequence.length ? 'Finish' : 'Next';
+    ui.next.onclick = () => this.next();
+    if (!open) {
+      const wait = lv.startedAt + this.state.config.timeLimitS * 1000 - Date.now();
+      this.unlockTimer = setTimeout(() => {
+        if (!lv.timeUp) {
+          lv.timeUp = true;
+          this.event('time_limit');
+          this.save();
+        }
+        this.updateNext();
+      }, Math.max(0, wait) + 5);
+    }
+  }
+
+  next() {
+    const s = this.state;
+    if (!this.unlocked()) return;
+    const lv = s.level;
+    this.event('next', { text: lv.solved ? 'solved' : 'time limit' });
+    if (lv.order === 0) {
+      s.level = null;
+      this.go('ready');
+    } else if (lv.order < s.sequence.length) {
+      this.enterLevel(lv.order + 1);
+    } else {
+      s.level = null;
+      s.finishedAt = new Date().toISOString();
+      this.player.unload();
+      this.go('finish');
+    }
+  }
+
+  onPlayer(type, d) {
+    const s = this.state;
+    const lv = s.level;
+    if (!lv) return;
+    if (type === 'placed') {
+      s.rows.push({
+        ID: s.pid, Trial: lv.id, AttemptNum: d.attempt, Tool: d.tool, PosX: d.x, PosY: d.y,
+        Time: Date.now() - lv.startedAt, SuccessTrial: lv.solved, TrialOrder: lv.order, SuccessPlace: false,
+        RunEnd: 'pending', StudyID: s.studyId ?? '', SessionID: s.sessionId ?? '', Mode: 'experiment',
+        Timestamp: new Date().toISOString(),
+      });
+      lv.attempts = d.attempt + 1;
+    } else if (type === 'run_end') {
+      const row = s.rows.find((r) => r.TrialOrder === lv.order && r.AttemptNum === d.attempt);
+      if (row) {
+        row.SuccessPlace = d.success;
+        row.RunEnd = d.end;
+      }
+      if (d.end === 'solved') {
+        lv.solved = true;
+        markTrialSolved(s.rows, lv.order);
+        this.event('solved', { tool: d.tool });
+        this.updateNext();
+      }
+    } else if (type === 'tool_select' || type === 'tool_deselect') {
+      this.event(type, { tool: d.tool });
+    } else if (type === 'reset') {
+      this.event('reset', { tool: d.tool, text: `${d.source}; ${d.during}` });
+    }
+    this.save();
+  }
+
+  // ----- the end ----------------------------------------------------------------------
+
+  showFinish() {
+    const s = this.state;
+    const c = s.config;
+    const status = document.createElement('p');
+    status.id = 'save-status';
+    const links = document.createElement('div');
+    links.className = 'downloads';
+    downloadLinks(links, () => this.doc(), () => `vtools_${safeName(s.pid)}`);
+    const code = document.createElement('p');
+    code.id = 'completion';
+    code.hidden = true;
+    const buttons = [];
+    if (this.ids.anonymous) {
+      buttons.push(['Start a new session', 'new-session', () => {
+        try {
+          localStorage.removeItem(ANON_KEY);
+        } catch { /* then a new id is made anyway */ }
+        location.reload();
+      }, 'secondary']);
+    }
+    const card = this.page('finish', 'Thank you!', ['You have finished all levels.', status, code,
+      'You can keep a copy of your data:', links], buttons);
+    card.dataset.saved = 'pending';
+    this.upload(status, code, card);
+  }
+
+  async upload(status, code, card) {
+    const s = this.state;
+    const c = s.config;
+    const done = (via) => {
+      s.upload = { done: true, error: null, via };
+      this.event('saved', { text: via });
+      this.save();
+      card.dataset.saved = 'yes';
+      status.textContent = via === 'browser' ? 'Your data is saved in this browser.' : 'Your data has been saved.';
+      this.complete(code);
+    };
+    if (s.upload.done) return done(s.upload.via);
+    try {
+      if (window.jatos) {
+        status.textContent = 'Saving your data…';
+        await jatosSubmit(this.doc());
+        return done('jatos');
+      }
+      if (c.resultsUrl) {
+        await postWithRetry(c.resultsUrl, this.doc(), {
+          onAttempt: (i, n) => (status.textContent = i === 1 ? 'Saving your data…' : `Saving your data (try ${i} of ${n})…`),
+        });
+        return done('post');
+      }
+      return done('browser');
+    } catch (e) {
+      s.upload = { done: false, error: String(e?.message ?? e), via: null };
+      this.event('save_failed', { text: s.upload.error });
+      this.save();
+      card.dataset.saved = 'failed';
+      status.textContent = `Your data could not be sent (${s.upload.error}). It is kept in this browser. ` +
+        'Please check your connection and try again, or download it below and send it to the researcher.';
+      const retry = document.createElement('button');
+      retry.type = 'button';
+      retry.id = 'retry-save';
+      retry.className = 'primary';
+      retry.textContent = 'Try again';
+      retry.addEventListener('click', () => {
+        retry.remove();
+        card.dataset.saved = 'pending';
+        this.upload(status, code, card);
+      });
+      status.append(' ', retry);
+    }
+  }
+
+  /** After the data is safe: the completion code, and the redirect when configured. */
+  complete(codeEl) {
+    const c = this.state.config;
+    if (c.completionCode) {
+      codeEl.hidden = false;
+      codeEl.replaceChildren('Your completion code: ');
+      const b = document.createElement('strong');
+      b.className = 'code';
+      b.textContent = c.completionCode;
+      codeEl.append(b);
+    }
+    if (c.redirectUrl) {
+      const a = document.createElement('a');
+      a.href = c.redirectUrl;
+      a.id = 'redirect-link';
+      a.textContent = 'continue';
+      const p = document.createElement('p');
+      p.append('Taking you back in a moment… (or ', a, ')');
+      codeEl.after(p);
+      if (window.jatos?.endStudyAndRedirect) window.jatos.endStudyAndRedirect(c.redirectUrl, true);
+      else setTimeout(() => location.assign(c.redirectUrl), 2500);
+    } else if (window.jatos?.endStudy) {
+      window.jatos.endStudy(true);
+    }
+  }
+}
+
+export function formatDuration(s) {
+  if (s % 60 === 0 && s >= 60) return s === 60 ? '1 minute' : `${s / 60} minutes`;
+  return `${s} seconds`;
+}

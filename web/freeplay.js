@@ -1,0 +1,99 @@
+// Free play: any level from the chooser, as often as wanted. Placements are logged in the same
+// row format as the experiment (in memory, downloadable from the footer), so the page can
+// also serve for piloting and demonstrations.
+
+import { markTrialSolved, downloadLinks, safeName } from './log.js';
+
+const GROUP_LABELS = { intro: 'Introduction', practice: 'Practice', original: 'Original (experiment 1)',
+  validation: 'Validation (experiment 2)' };
+const GROUP_ORDER = ['intro', 'practice', 'original', 'validation'];
+
+export class FreePlay {
+  constructor({ player, ui, levels, params }) {
+    this.player = player;
+    this.ui = ui;
+    this.levels = levels;
+    this.pid = params.get('participant') || params.get('PROLIFIC_PID') || 'freeplay';
+    this.rows = [];
+    this.events = [];
+    this.visit = null;
+    this.visits = 0;
+  }
+
+  start(initial) {
+    const ui = this.ui;
+    const sel = ui.chooser;
+    sel.replaceChildren();
+    for (const g of GROUP_ORDER) {
+      const ids = this.levels.filter((l) => l.group === g);
+      if (!ids.length) continue;
+      const og = document.createElement('optgroup');
+      og.label = GROUP_LABELS[g] ?? g;
+      for (const l of ids) {
+        const o = document.createElement('option');
+        o.value = l.id;
+        o.textContent = l.id.replace(/_/g, ' ');
+        og.append(o);
+      }
+      sel.append(og);
+    }
+    ui.chooserBox.hidden = false;
+    sel.addEventListener('change', () => this.open(sel.value));
+    downloadLinks(ui.dataLinks, () => this.doc(), () => `vtools_freeplay_${safeName(this.pid)}`);
+    ui.dataLinks.hidden = false;
+    this.player.onEvent = (type, d) => this.onPlayer(type, d);
+    const known = this.levels.some((l) => l.id === initial);
+    this.open(known ? initial : 'Basic');
+    if (initial && !known) this.player.flashTip(`There is no level '${initial}'; showing Basic.`);
+  }
+
+  open(id) {
+    this.ui.chooser.value = id;
+    const url = new URL(location.href);
+    url.searchParams.set('level', id);
+    history.replaceState(null, '', url);
+    this.visit = { id, order: this.visits++, startedAt: Date.now(), solved: false };
+    this.ui.game.hidden = false;
+    this.player.load(id);
+    this.event('level_start');
+    this.onLayout?.();
+  }
+
+  event(type, detail = {}) {
+    const v = this.visit;
+    this.events.push({
+      ID: this.pid, Trial: v?.id ?? '', TrialOrder: v?.order ?? '', Event: type, Tool: detail.tool ?? '',
+      Detail: detail.text ?? '', Time: v ? Date.now() - v.startedAt : '', Timestamp: new Date().toISOString(),
+      StudyID: '', SessionID: '', Mode: 'free',
+    });
+    this.ui.dataCount.textContent = String(this.rows.length);
+  }
+
+  onPlayer(type, d) {
+    const v = this.visit;
+    if (type === 'placed') {
+      this.rows.push({
+        ID: this.pid, Trial: v.id, AttemptNum: d.attempt, Tool: d.tool, PosX: d.x, PosY: d.y,
+        Time: Date.now() - v.startedAt, SuccessTrial: v.solved, TrialOrder: v.order, SuccessPlace: false,
+        RunEnd: 'pending', StudyID: '', SessionID: '', Mode: 'free', Timestamp: new Date().toISOString(),
+      });
+    } else if (type === 'run_end') {
+      const row = this.rows.find((r) => r.TrialOrder === v.order && r.AttemptNum === d.attempt);
+      if (row) {
+        row.SuccessPlace = d.success;
+        row.RunEnd = d.end;
+      }
+      if (d.end === 'solved') {
+        v.solved = true;
+        markTrialSolved(this.rows, v.order);
+      }
+    } else {
+      this.event(type, { tool: d.tool, text: d.source ? `${d.source}; ${d.during}` : '' });
+    }
+    this.ui.dataCount.textContent = String(this.rows.length);
+  }
+
+  doc() {
+    return { participant: this.pid, mode: 'free', rows: this.rows, events: this.events };
+  }
+}
