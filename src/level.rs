@@ -357,8 +357,20 @@ impl Parser<'_> {
         }
     }
 
+    /// Numbers, or numeric strings: one published level writes "1" and "0.5" for material
+    /// properties, which the original engine coerces to numbers.
+    fn coerced_number(&self, v: &Json, loc: &str) -> R<f64> {
+        match v {
+            Json::String(s) => match s.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() => Ok(x),
+                _ => self.err(loc, format!("expected a number, got the string '{s}'")),
+            },
+            other => self.number(other, loc),
+        }
+    }
+
     fn non_negative(&self, v: &Json, loc: &str) -> R<f64> {
-        let x = self.number(v, loc)?;
+        let x = self.coerced_number(v, loc)?;
         if x < 0.0 {
             return self.err(loc, format!("must not be negative, got {x}"));
         }
@@ -507,13 +519,7 @@ impl Parser<'_> {
 
     /// Durations are numbers or numeric strings ("3"), as the original engine coerces them.
     fn duration(&self, v: &Json, loc: &str) -> R<f64> {
-        let d = match v {
-            Json::String(s) => match s.trim().parse::<f64>() {
-                Ok(x) if x.is_finite() => x,
-                _ => return self.err(loc, format!("expected a duration in seconds, got the string '{s}'")),
-            },
-            other => self.number(other, loc)?,
-        };
+        let d = self.coerced_number(v, loc)?;
         if d < 0.0 {
             return self.err(loc, format!("duration must not be negative, got {d}"));
         }
