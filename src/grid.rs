@@ -31,28 +31,47 @@ pub fn points(level: &Level, step: f64) -> Vec<(f64, f64)> {
     out
 }
 
+/// One grid placement: `None` when the placement is invalid, else whether it solves.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GridPoint {
+    pub tool: String,
+    pub x: f64,
+    pub y: f64,
+    pub solved: Option<bool>,
+}
+
 /// Per tool (in the level's tool order), on all cores natively.
 pub fn grid(level: &Level, step: f64, cfg: &PhysicsConfig) -> Vec<(String, ToolGrid)> {
-    let checker = PlacementChecker::new(level);
-    let pts = points(level, step);
-    let jobs: Vec<(usize, f64, f64)> =
-        (0..level.tools.len()).flat_map(|t| pts.iter().map(move |&(x, y)| (t, x, y))).collect();
-    let results = crate::par::map(&jobs, |&(t, x, y)| {
-        let action = Action::new(level.tools[t].name.clone(), x, y);
-        if checker.check(&action.tool, x, y).is_err() {
-            return None;
-        }
-        Some(simulate_checked(&checker, level, Some(&action), cfg, None).status.is_solved())
-    });
+    summarize(level, &grid_points(level, step, cfg))
+}
+
+/// Counts valid and solving placements per tool.
+pub fn summarize(level: &Level, points: &[GridPoint]) -> Vec<(String, ToolGrid)> {
     let mut out: Vec<(String, ToolGrid)> = level.tools.iter().map(|t| (t.name.clone(), ToolGrid::default())).collect();
-    for (&(t, _, _), r) in jobs.iter().zip(results) {
-        if let Some(solved) = r {
-            out[t].1.valid += 1;
-            out[t].1.solved += solved as usize;
+    for p in points {
+        if let (Some(solved), Some(entry)) = (p.solved, out.iter_mut().find(|(n, _)| *n == p.tool)) {
+            entry.1.valid += 1;
+            entry.1.solved += solved as usize;
         }
     }
     for (_, g) in &mut out {
         g.p = if g.valid > 0 { g.solved as f64 / g.valid as f64 } else { 0.0 };
     }
     out
+}
+
+/// Every grid placement of every tool with its outcome.
+pub fn grid_points(level: &Level, step: f64, cfg: &PhysicsConfig) -> Vec<GridPoint> {
+    let checker = PlacementChecker::new(level);
+    let pts = points(level, step);
+    let jobs: Vec<(usize, f64, f64)> =
+        (0..level.tools.len()).flat_map(|t| pts.iter().map(move |&(x, y)| (t, x, y))).collect();
+    crate::par::map(&jobs, |&(t, x, y)| {
+        let action = Action::new(level.tools[t].name.clone(), x, y);
+        let solved = match checker.check(&action.tool, x, y) {
+            Err(_) => None,
+            Ok(_) => Some(simulate_checked(&checker, level, Some(&action), cfg, None).status.is_solved()),
+        };
+        GridPoint { tool: action.tool, x, y, solved }
+    })
 }

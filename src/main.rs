@@ -1,4 +1,8 @@
 //! `vtools`: the native command line. Parses arguments, calls the library, prints.
+// Native only. `wasm-pack test` builds every target of the package for wasm32, this one
+// included: there it is an empty program.
+#![cfg_attr(target_arch = "wasm32", no_main)]
+#![cfg(not(target_arch = "wasm32"))]
 
 use clap::{Parser, Subcommand};
 use std::collections::BTreeMap;
@@ -39,6 +43,9 @@ enum Command {
         /// Record every N physics steps (11 = once per 0.1 s tick).
         #[arg(long, default_value_t = 11)]
         every: u32,
+        /// Print the solver's contact points (JSON lines) for physics steps FROM..=TO.
+        #[arg(long, value_name = "FROM..TO")]
+        contacts: Option<String>,
     },
     /// Replay recorded placements and report agreement with their recorded outcome.
     Replay {
@@ -67,6 +74,9 @@ enum Command {
         step: f64,
         #[arg(long)]
         json: bool,
+        /// Write every grid placement (level,tool,x,y,valid,solved) as CSV here.
+        #[arg(long, value_name = "FILE")]
+        points: Option<PathBuf>,
     },
     /// Compare model runs with human placements (paper's definitions): per-level solve rates
     /// and placements, Pearson r and RMSE with bootstrap 95% intervals.
@@ -184,12 +194,29 @@ fn run(cli: &Cli) -> Result<(), String> {
                 }
             }
         }
-        Command::Run { level, tool, x, y, trajectory, every } => {
+        Command::Run { level, tool, x, y, trajectory, every, contacts } => {
             let lv = load_level(level)?;
             if lv.tool(tool).is_none() {
                 return Err(format!("unknown tool '{tool}' (level {level} has {})", lv.tool_names().join(", ")));
             }
             let action = simulate::Action::new(tool.clone(), *x, *y);
+            if let Some(range) = contacts {
+                let (from, to) = range
+                    .split_once("..")
+                    .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)))
+                    .ok_or_else(|| format!("--contacts takes FROM..TO (steps), got '{range}'"))?;
+                let checker = vtools::PlacementChecker::new(&lv);
+                let mut sim = simulate::start(&checker, &lv, Some(&action), &cfg, None).map_err(|e| e.to_string())?;
+                let mut step = 0u32;
+                while !sim.is_finished() && step < to {
+                    sim.tick_with(|w| {
+                        step += 1;
+                        if step >= from && step <= to {
+                            println!("{}", serde_json::json!({"step": step, "contacts": w.contacts()}));
+                        }
+                    });
+                }
+            }
             let (outcome, traj) = simulate::simulate_recorded(&lv, Some(&action), &cfg, *every);
             if let Some(path) = trajectory {
                 let doc = serde_json::json!({
@@ -284,22 +311,31 @@ fn run(cli: &Cli) -> Result<(), String> {
                 println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
             }
         }
-        Command::Grid { level, step, json } => {
+        Command::Grid { level, step, json, points } => {
             if !(*step > 0.0) {
                 return Err(format!("--step must be positive, got {step}"));
             }
             let ids = catalog::resolve(level).map_err(|e| e.to_string())?;
             let start = std::time::Instant::now();
             let mut all = BTreeMap::new();
+            let mut csv = String::from("level,tool,x,y,valid,solved\n");
             for id in ids {
                 let lv = catalog::load(id).map_err(|e| e.to_string())?;
-                let g = vtools::grid::grid(&lv, *step, &cfg);
+                let pts = vtools::grid::grid_points(&lv, *step, &cfg);
+                for p in &pts {
+                    let (valid, solved) = (p.solved.is_some(), p.solved == Some(true));
+                    csv.push_str(&format!("{id},{},{},{},{valid},{solved}\n", p.tool, p.x, p.y));
+                }
+                let g = vtools::grid::summarize(&lv, &pts);
                 for (tool, t) in &g {
                     println!("{:<14} {:<5} valid {:>6} solved {:>6} p {:.4}", id, tool, t.valid, t.solved, t.p);
                 }
                 all.insert(id.to_string(), g.into_iter().collect::<BTreeMap<_, _>>());
             }
             eprintln!("grid: {:.1} s", start.elapsed().as_secs_f64());
+            if let Some(path) = points {
+                write(path, &csv)?;
+            }
             if *json {
                 println!("{}", serde_json::json!({ "step": step, "levels": all }));
             }

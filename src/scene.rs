@@ -311,26 +311,27 @@ impl Game {
                 ShapeDesc::Polygon { points } => points,
                 ShapeDesc::Circle { .. } => vec![],
             });
+            // Colours as the level names them; an object without one takes the level's default,
+            // except that moving objects default to blue (black means fixed to players).
+            let default = if body.is_some() { "blue".to_string() } else { lv.defaults.color.clone() };
             let (kind, color, region_color) = match lv.object(&name) {
                 None => ("tool", Some("blue".to_string()), None),
                 Some(o) => {
                     let fill = o.color.clone();
                     match &o.shape {
-                        ObjectShape::Poly { .. } => ("poly", fill.or(Some(lv.defaults.color.clone())), None),
-                        ObjectShape::Ball { .. } => ("ball", fill.or(Some(lv.defaults.color.clone())), None),
-                        ObjectShape::Compound { .. } => ("compound", fill.or(Some(lv.defaults.color.clone())), None),
+                        ObjectShape::Poly { .. } => ("poly", fill.or(Some(default)), None),
+                        ObjectShape::Ball { .. } => ("ball", fill.or(Some(default)), None),
+                        ObjectShape::Compound { .. } => ("compound", fill.or(Some(default)), None),
                         ObjectShape::Goal { .. } => ("goal", None, fill),
                         ObjectShape::Container { inner_color, outer_color, .. } => {
-                            // The authors' viewer draws the walls in the outer colour; a container
-                            // with neither outer colour nor colour falls back to the default one.
-                            let walls = outer_color.clone().or(fill).or(Some(lv.defaults.color.clone()));
-                            ("container", walls, inner_color.clone())
+                            // The authors' viewer draws the walls in the outer colour.
+                            ("container", outer_color.clone().or(fill).or(Some(default)), inner_color.clone())
                         }
                     }
                 }
             };
             objects.push(ObjectDesc {
-                target: targets.iter().any(|t| *t == name),
+                target: targets.contains(&name),
                 name,
                 kind,
                 color,
@@ -520,5 +521,9 @@ mod tests {
         let blocks = game("Chaining").scene().blocks;
         assert!(!blocks.is_empty() && blocks.iter().all(|b| b.color == "grey" && b.points.len() >= 3));
         assert!(Game::from_json("bad.json", "{", &PhysicsConfig::default()).is_err());
+        // Falling_v2's goal container moves and names no colour: drawn as movable.
+        let s = game("Falling_v2").scene();
+        let goal = s.objects.iter().find(|o| o.name == "Goal").unwrap();
+        assert_eq!((goal.dynamic, goal.color.as_deref()), (true, Some("blue")));
     }
 }

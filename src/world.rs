@@ -43,6 +43,9 @@ pub struct PhysicsConfig {
     pub normalized_max_corrective_velocity: f32,
     pub contact_clustering: bool,
     pub contact_recycling: bool,
+    /// Solve friction in the biased (position-correcting) pass too, not only in the
+    /// stabilization pass. The original solves friction in every iteration.
+    pub friction_in_bias_pass: bool,
     /// Solid polygons are shrunk by this many px. Boxes that touch exactly side by side
     /// otherwise get spurious deep contacts in rapier and stacks blow apart at once.
     pub polygon_inset: f64,
@@ -64,6 +67,20 @@ pub struct PhysicsConfig {
     /// friction limit (mu x accumulated normal impulse) includes the bounce impulse; rapier adds
     /// the bounce after solving friction.
     pub bounce_friction: bool,
+    /// Keep rapier's speculative contacts (shapes not yet touching but about to). The
+    /// original only sees a contact once shapes overlap: it lets a fast body sink into what
+    /// it hits during one step and then pushes it out slowly. False drops solver contacts
+    /// with positive separation.
+    pub speculative_contacts: bool,
+    /// Solve contacts the original's way inside rapier's solver (through the contact hook):
+    /// contacts only between overlapping shapes; no push-out for the first `contact_slop` px of
+    /// overlap and `erp` of the rest per step; the bounce (restitution x approach speed, on
+    /// every contact, every step) is a separation-velocity target inside the iterations, so
+    /// friction sees it and positions move with it in the same step. Use with
+    /// `stabilization_iterations = 0` (one pass, friction included) and stiff contacts.
+    pub chipmunk_contacts: bool,
+    /// Multiplies every contact's restitution (1 = the combined coefficients as they are).
+    pub restitution_scale: f32,
     /// End a run early once every dynamic body has moved slower than this (px/s, at its
     /// farthest point) for `rest_ticks` consecutive ticks: a world at rest stays at rest, so
     /// the outcome is already decided. 0 disables. Checked against full runs on the human data.
@@ -99,6 +116,7 @@ impl Default for PhysicsConfig {
             normalized_max_corrective_velocity: 3.0,
             contact_clustering: true,
             contact_recycling: true,
+            friction_in_bias_pass: false,
             polygon_inset: 0.01,
             ccd_balls: false,
             sleep: true,
@@ -106,6 +124,9 @@ impl Default for PhysicsConfig {
             sleep_time: 0.5,
             contact_slop: 0.0,
             bounce_friction: false,
+            restitution_scale: 1.0,
+            speculative_contacts: true,
+            chipmunk_contacts: false,
             rest_speed: 0.0,
             rest_ticks: 10,
             touch_distance: 0.1,
@@ -152,15 +173,38 @@ pub struct Pose2 {
     pub angle: f64,
 }
 
+/// A contact point of the last step (see [`World::contacts`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContactPoint {
+    pub a: String,
+    pub b: String,
+    pub x: f64,
+    pub y: f64,
+    pub nx: f64,
+    pub ny: f64,
+    pub dist: f64,
+    pub impulse: f64,
+    pub tangent_impulse: f64,
+}
+
 struct Hooks {
     noise: Option<CollisionNoise>,
     slop: f32,
     bounce_friction: bool,
+    restitution_scale: f32,
+    speculative: bool,
+    /// Some(push-out rate, 1/s) when contacts are solved the original's way.
+    chipmunk: Option<f32>,
 }
 
 impl Hooks {
     fn active(&self) -> bool {
-        self.noise.is_some() || self.slop != 0.0 || self.bounce_friction
+        self.noise.is_some()
+            || self.slop != 0.0
+            || self.bounce_friction
+            || self.restitution_scale != 1.0
+            || !self.speculative
+            || self.chipmunk.is_some()
     }
 }
 
@@ -169,15 +213,19 @@ impl PhysicsHooks for Hooks {
         let (b1, b2) = (context.rigid_body1, context.rigid_body2);
         let bodies = context.bodies;
         let Some(m) = context.rigid_mut() else { return };
+        if !self.speculative {
+            m.solver_contacts.retain(|c| c.dist <= 0.0);
+        }
+        *m.restitution *= self.restitution_scale;
         if let Some(noise) = &self.noise {
             let mut n = [m.normal.x, m.normal.y];
             noise.perturb(&mut n, m.restitution, m.user_data);
             *m.normal = Vector::new(n[0], n[1]);
         }
+        let vel = |h: Option<RigidBodyHandle>, p: Vector| {
+            h.and_then(|h| bodies.get(h)).map(|rb| rb.velocity_at_point(p)).unwrap_or(Vector::ZERO)
+        };
         if self.bounce_friction && *m.restitution > 0.0 {
-            let vel = |h: Option<RigidBodyHandle>, p: Vector| {
-                h.and_then(|h| bodies.get(h)).map(|rb| rb.velocity_at_point(p)).unwrap_or(Vector::ZERO)
-            };
             let normal = *m.normal;
             let impact = m.solver_contacts.iter().any(|c| {
                 let cid = c.contact_indices()[0] as usize;
@@ -188,12 +236,38 @@ impl PhysicsHooks for Hooks {
                 *m.friction *= 1.0 + *m.restitution;
             }
         }
-        if self.slop != 0.0 {
+        if let Some(erp_inv_dt) = self.chipmunk {
+            let normal = *m.normal;
+            let e = *m.restitution;
+            m.solver_contacts.retain(|c| c.dist <= 0.0);
             for c in m.solver_contacts.iter_mut() {
-                c.dist += self.slop;
+                let approach = -(vel(b2, c.anchor2) - vel(b1, c.anchor1)).dot(normal);
+                let bounce = e * approach.max(0.0);
+                set_dist(c, normal, (c.dist + self.slop).min(0.0) - bounce / erp_inv_dt);
+            }
+            // The bounce is in the iterations now; rapier's own end-of-step bounce would double it.
+            *m.restitution = 0.0;
+        } else if self.slop != 0.0 {
+            for c in m.solver_contacts.iter_mut() {
+                let d = c.dist + self.slop;
+                set_dist(c, normal_of(m.normal), d);
             }
         }
     }
+}
+
+fn normal_of(n: &Vector) -> Vector {
+    *n
+}
+
+/// Changes a solver contact's separation without moving its lever arms: rapier bakes a new
+/// `dist` into the first anchor, which would move the contact point along the normal (and so
+/// the torque friction exerts); both anchors are set symmetrically about the midpoint instead.
+fn set_dist(c: &mut SolverContact, normal: Vector, dist: f32) {
+    let mid = (c.anchor1 + c.anchor2) * 0.5;
+    c.anchor1 = mid - normal * (dist * 0.5);
+    c.anchor2 = mid + normal * (dist * 0.5);
+    c.dist = dist;
 }
 
 pub struct World {
@@ -237,6 +311,7 @@ impl World {
         params.normalized_max_corrective_velocity = cfg.normalized_max_corrective_velocity;
         params.contact_clustering = cfg.contact_clustering;
         params.contact_recycling = cfg.contact_recycling;
+        params.friction_in_bias_pass = cfg.friction_in_bias_pass;
 
         let mut w = World {
             gravity: Vector::new(0.0, -(level.gravity as f32)),
@@ -255,6 +330,11 @@ impl World {
                 noise: noise.map(CollisionNoise::new),
                 slop: cfg.contact_slop,
                 bounce_friction: cfg.bounce_friction,
+                restitution_scale: cfg.restitution_scale,
+                speculative: cfg.speculative_contacts,
+                chipmunk: cfg.chipmunk_contacts.then(|| {
+                    SpringCoefficients::new(cfg.contact_frequency, cfg.contact_damping).erp_inv_dt(cfg.dt as f32)
+                }),
             },
             bodies: Vec::new(),
             dynamic: Vec::new(),
@@ -400,6 +480,36 @@ impl World {
             Some(h) => self.rigid_bodies[h].is_sleeping(),
             None => true,
         })
+    }
+
+    /// Every contact point the solver used in the last step, for diagnosing the physics:
+    /// the two bodies, the point, the normal (from the first to the second), the separation and
+    /// the normal and tangent impulses it received.
+    pub fn contacts(&self) -> Vec<ContactPoint> {
+        let mut out = Vec::new();
+        for pair in self.narrow_phase.contact_pairs() {
+            let name = |h: ColliderHandle| {
+                self.colliders.get(h).map(|c| self.bodies[c.user_data as usize].name.clone()).unwrap_or_default()
+            };
+            for m in pair.manifolds() {
+                for c in &m.data.solver_contacts {
+                    let cid = c.contact_indices()[0] as usize;
+                    let Some(p) = m.points.get(cid) else { continue };
+                    out.push(ContactPoint {
+                        a: name(pair.collider1),
+                        b: name(pair.collider2),
+                        x: c.anchor2.x as f64,
+                        y: c.anchor2.y as f64,
+                        nx: m.data.normal.x as f64,
+                        ny: m.data.normal.y as f64,
+                        dist: p.dist as f64,
+                        impulse: p.data.impulse as f64,
+                        tangent_impulse: p.data.tangent_impulse.x as f64,
+                    });
+                }
+            }
+        }
+        out
     }
 
     /// The fastest speed of any point of any dynamic body (px/s).

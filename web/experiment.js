@@ -224,6 +224,9 @@ export class Experiment {
       this.save();
     }
     this.player.onEvent = (type, d) => this.onPlayer(type, d);
+    // A resumed session keeps the settings it started with, even if the file changed since.
+    this.player.speed = this.speedOverride ?? this.state.config.speed;
+    this.player.autoResetMs = this.state.config.autoResetMs;
     this.show();
   }
 
@@ -302,7 +305,7 @@ export class Experiment {
     }
     card.append(row);
     p.append(card);
-    card.querySelector('button.primary')?.focus();
+    card.querySelector('button.primary')?.focus({ focusVisible: false });
     return card;
   }
 
@@ -348,7 +351,7 @@ export class Experiment {
       legend.append(li);
     }
     const paras = [
-      `In this game you will see ${n} levels. In each, your goal is written above the scene, usually: get the red ` +
+      `In this game you will see ${n} level${n === 1 ? '' : 's'}. In each, your goal is written above the scene, usually: get the red ` +
         'object into the green goal.',
       'Beside the scene are three tools. Choose one, then click (or tap) in the scene to place it. The tool drops ' +
         'in at that spot and everything moves under gravity. A tool cannot overlap other objects.',
@@ -368,7 +371,8 @@ export class Experiment {
   showReady() {
     const n = this.state.sequence.length;
     this.page('ready', 'Well done', [
-      `That was the practice. Now the experiment starts: ${n} levels, one after the other.`,
+      n === 1 ? 'That was the practice. Now the experiment starts.' :
+        `That was the practice. Now the experiment starts: ${n} levels, one after the other.`,
       'Try to solve each level in as few attempts as you can.',
     ], [['Start the experiment', 'ready-start', () => this.enterLevel(1)]]);
   }
@@ -409,6 +413,7 @@ export class Experiment {
     clearTimeout(this.unlockTimer);
     const open = this.unlocked();
     ui.next.disabled = !open;
+    ui.next.title = open ? '' : `Unlocks when you solve the level or after ${formatDuration(this.state.config.timeLimitS)}`;
     ui.next.dataset.unlocked = String(open);
     ui.next.textContent = lv.order === this.state.sequence.length ? 'Finish' : 'Next';
     ui.next.onclick = () => this.next();
@@ -429,6 +434,7 @@ export class Experiment {
     const s = this.state;
     if (!this.unlocked()) return;
     const lv = s.level;
+    this.player.abandon(); // a run still going is logged with this level
     this.event('next', { text: lv.solved ? 'solved' : 'time limit' });
     if (lv.order === 0) {
       s.level = null;

@@ -20,7 +20,7 @@ export class FreePlay {
     this.visits = 0;
   }
 
-  start(initial) {
+  start(initial, levelUrl) {
     const ui = this.ui;
     const sel = ui.chooser;
     sel.replaceChildren();
@@ -42,12 +42,34 @@ export class FreePlay {
     downloadLinks(ui.dataLinks, () => this.doc(), () => `vtools_freeplay_${safeName(this.pid)}`);
     ui.dataLinks.hidden = false;
     this.player.onEvent = (type, d) => this.onPlayer(type, d);
+    if (levelUrl) return this.openUrl(levelUrl);
     const known = this.levels.some((l) => l.id === initial);
     this.open(known ? initial : 'Basic');
     if (initial && !known) this.player.flashTip(`There is no level '${initial}'; showing Basic.`);
   }
 
+  /** A level file from a URL (`?levelUrl=`), e.g. one being designed; not in the chooser. */
+  async openUrl(url) {
+    let text;
+    try {
+      const res = await fetch(url, { cache: 'no-store' });
+      if (!res.ok) throw new Error(`${res.status} ${res.statusText}`);
+      text = await res.text();
+    } catch (e) {
+      throw new Error(`could not load the level file ${url}: ${e.message}`);
+    }
+    const file = new URL(url, location.href).pathname.split('/').pop() || url;
+    this.player.abandon();
+    this.visit = { id: file.replace(/\.json$/i, ''), order: this.visits++, startedAt: Date.now(), solved: false };
+    this.ui.game.hidden = false;
+    this.player.load({ file, json: text });
+    this.ui.chooser.value = '';
+    this.event('level_start', { text: url });
+    this.onLayout?.();
+  }
+
   open(id) {
+    this.player.abandon(); // a run still going is logged with the level it ran on
     this.ui.chooser.value = id;
     const url = new URL(location.href);
     url.searchParams.set('level', id);

@@ -14,6 +14,9 @@ import { PointerInput } from './input.js';
 const MAX_FRAME_DT = 0.1; // s; a stalled or hidden tab resumes instead of jumping ahead
 const MAX_TICKS_PER_FRAME = 400; // bounds one frame's work at high test speeds
 
+// "Tap" on touch screens, "click" elsewhere.
+const VERB = typeof matchMedia === 'function' && matchMedia('(pointer: coarse)').matches ? 'Tap' : 'Click';
+
 const FRIENDLY = {
   object: 'It would overlap an object.',
   'goal region': 'It would overlap the goal.',
@@ -70,7 +73,8 @@ export class LevelPlayer {
     }
   }
 
-  /** Shows level `id` (a built-in id, or `{file, json}` for a level file's text). */
+  /** Shows level `id` (a built-in id, or `{file, json}` for a level file's text); a level that
+   * cannot be read is reported through onFatal with the parser's message (file, field). */
   load(id, { attempts = 0, locked = false } = {}) {
     this.guard(() => {
       this.unload();
@@ -87,6 +91,7 @@ export class LevelPlayer {
       this.setPhase('idle');
       this.restFrame = this.game.frame();
       this.buildPalette();
+      if (locked) this.hint(this.lockOnSolve ? 'Solved! Press Next to continue.' : '');
       this.el.goalText.textContent = this.scene.success_text || 'Get the red object into the green goal';
       this.el.canvas.dataset.level = this.scene.id;
       this.updateCounters();
@@ -96,7 +101,18 @@ export class LevelPlayer {
     });
   }
 
+  /** Ends a run that is still going because the player moves on (Next, another level): its
+   * outcome is computed to the end and reported with end = 'left'. */
+  abandon() {
+    if (this.phase !== 'running' || !this.current || !this.game) return;
+    const out = this.guard(() => this.game.finish());
+    if (out) this.onEvent('run_end', { ...this.current, end: 'left', success: out.status === 'solved', levelTime: out.time_s });
+    this.current = null;
+    this.phase = 'idle';
+  }
+
   unload() {
+    this.abandon();
     clearTimeout(this.resetTimer);
     this.stop();
     if (this.game) {
@@ -119,22 +135,25 @@ export class LevelPlayer {
     const b = box ?? this.lastBox ?? { width: 600, height: 600 };
     this.lastBox = b;
     const tileWorld = toolTileWorldSize(this.scene.tools);
-    const gap = 16;
-    const tileFrac = (tileWorld + 12) / this.scene.width; // tile plus its padding, per scene px
+    const gap = 16; // between scene and palette (style.css)
+    const tileChrome = 12; // a tile button's padding and border (style.css)
+    const tileFrac = tileWorld / this.scene.width;
     const wide = b.width >= b.height * 0.95;
     let size;
     if (this.fixedScale) {
       size = this.scene.width * this.fixedScale;
     } else if (wide) {
-      size = Math.min(b.height, (b.width - gap) / (1 + tileFrac));
+      size = Math.min(b.height, (b.width - gap - tileChrome) / (1 + tileFrac));
     } else {
-      size = Math.min(b.width, (b.height - gap) / (1 + tileFrac));
+      size = Math.min(b.width, (b.height - gap - tileChrome) / (1 + tileFrac));
     }
     size = Math.max(120, Math.floor(size));
-    this.el.stage.parentElement.classList.toggle('narrow', !wide);
+    this.el.stage.closest('#game')?.classList.toggle('narrow', !wide);
     this.view.resize(size);
     this.tileCss = Math.floor((size * tileWorld) / this.scene.width);
     this.tileWorld = tileWorld;
+    // The palette column is as wide as a tile, so Reset and the hint line up under the tools.
+    this.el.tools.parentElement.style.width = wide ? `${this.tileCss + tileChrome}px` : '';
     this.drawPalette();
     this.dirty = true;
     return size;
@@ -199,7 +218,7 @@ export class LevelPlayer {
     this.el.stage.dataset.tool = name ?? '';
     if (!name) this.unhover();
     else if (this.ghost) this.hover(this.ghost.x, this.ghost.y);
-    this.hint(name ? 'Click in the scene to place the tool.' : 'Choose a tool, then click in the scene to place it.');
+    this.hint(name ? `${VERB} in the scene to place the tool.` : `Choose a tool, then ${VERB.toLowerCase()} in the scene to place it.`);
     this.drawPalette();
   }
 
@@ -282,7 +301,7 @@ export class LevelPlayer {
     this.current = null;
     this.steps = null;
     this.setPhase('idle');
-    this.hint(this.tool ? 'Click in the scene to place the tool.' : 'Choose a tool, then click in the scene to place it.');
+    this.hint(this.tool ? `${VERB} in the scene to place the tool.` : `Choose a tool, then ${VERB.toLowerCase()} in the scene to place it.`);
     if (this.lastPointer && this.tool) this.hover(this.lastPointer.x, this.lastPointer.y);
     this.dirty = true;
   }

@@ -135,19 +135,17 @@ export class SceneView {
       const fill = cssColor(o.color);
       ctx.fillStyle = fill;
       // Container walls are thick lines: the same wall quads the physics uses, which share
-      // their corners, so they read as one stroke.
+      // their corners, so they read as one stroke. A hairline outline in the fill colour
+      // closes the anti-aliasing seams between touching polygons (compounds, tables of
+      // several pieces).
+      ctx.strokeStyle = fill;
+      ctx.lineWidth = 0.8 / this.scale;
       for (const s of o.shapes) {
         shapePath(ctx, s);
         ctx.fill();
-        if (s.type === 'circle' && o.dynamic) drawBallMarks(ctx, s, fill);
-      }
-      if (o.kind === 'tool' || o.kind === 'compound') {
-        // Hairline seams between a compound's pieces would show as gaps; one outline in the
-        // fill colour closes them.
-        ctx.strokeStyle = fill;
-        ctx.lineWidth = 0.6;
-        for (const s of o.shapes) {
-          shapePath(ctx, s);
+        if (s.type === 'circle') {
+          if (o.dynamic) drawBallMarks(ctx, s, fill);
+        } else {
           ctx.stroke();
         }
       }
@@ -189,10 +187,12 @@ export function drawToolTile(canvas, polys, worldSize, cssSize, dpr, { selected,
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   ctx.setTransform(k, 0, 0, -k, canvas.width / 2, canvas.height / 2);
-  ctx.fillStyle = disabled && !selected ? '#9fb3e3' : PALETTE.blue;
+  ctx.fillStyle = ctx.strokeStyle = disabled && !selected ? '#9fb3e3' : PALETTE.blue;
+  ctx.lineWidth = 0.8 / k;
   for (const p of polys) {
     polygonPath(ctx, p);
     ctx.fill();
+    ctx.stroke(); // closes the seams between a tool's pieces
   }
 }
 

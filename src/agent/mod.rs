@@ -35,7 +35,7 @@ use crate::simulate::Action;
 use crate::world::PhysicsConfig;
 use models::Sampler;
 use policy::Policy;
-use prior::{Prior, Proposer};
+use prior::{Prior, PriorY, Proposer};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -82,11 +82,16 @@ pub struct AgentConfig {
     pub learning_rate: f64,
     /// Largest change of a log-sd in one update.
     pub max_step: f64,
+    /// Precondition the Gaussian part of the REINFORCE step by the inverse Fisher
+    /// information (natural gradient), so the step size does not depend on the current sd.
+    pub natural_gradient: bool,
     /// Prior samples per tool that initialise the policy.
     pub n_init_per_tool: usize,
     /// Prior: x uniform over the object's x-extent widened by this on each side (px).
     pub prior_x_margin: f64,
-    /// Prior: sd of y around the object's centre (px), truncated to the scene.
+    /// Prior: how y is drawn (`gaussian` around the object's centre, or `above_below`).
+    pub prior_y: PriorY,
+    /// Prior: sd of y around the object's centre (px) for `gaussian`.
     pub prior_y_sd: f64,
     /// Samples drawn at most to find one valid placement.
     pub max_resample: usize,
@@ -113,8 +118,10 @@ impl Default for AgentConfig {
             epsilon: 0.2,
             learning_rate: 0.5,
             max_step: 0.5,
+            natural_gradient: true,
             n_init_per_tool: 3,
             prior_x_margin: 20.0,
+            prior_y: PriorY::AboveBelow,
             prior_y_sd: 200.0,
             max_resample: 1000,
             policy_mean: [300.0, 300.0],
@@ -312,7 +319,9 @@ impl Agent {
         }
         let checker = PlacementChecker::new(&level);
         let proposer = match model.sampler() {
-            Sampler::Prior => Proposer::Prior(Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y_sd)?),
+            Sampler::Prior => {
+                Proposer::Prior(Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y, cfg.prior_y_sd)?)
+            }
             Sampler::Uniform => Proposer::Uniform { width: level.dims.x, height: level.dims.y },
         };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -508,7 +517,7 @@ impl Agent {
 
     fn learn(&mut self, k: usize, x: f64, y: f64, r: f64) {
         if self.model.updates() {
-            self.policy.update(k, x, y, r, self.cfg.learning_rate, self.cfg.max_step);
+            self.policy.update(k, x, y, r, self.cfg.learning_rate, self.cfg.max_step, self.cfg.natural_gradient);
             if r > 0.0 {
                 self.informed = true;
             }

@@ -128,13 +128,25 @@ impl Policy {
     /// Safeguards, applied to the step afterwards: a mean never moves past the action
     /// itself, a log-sd changes by at most `max_step` per update, and sds and means stay
     /// within bounds.
-    pub fn update(&mut self, tool: usize, x: f64, y: f64, r: f64, lr: f64, max_step: f64) {
+    ///
+    /// With `natural`, the Gaussian part of the gradient is preconditioned by the inverse
+    /// Fisher information (sd^2 for a mean, 1/2 for a log-sd; natural policy gradient,
+    /// Kakade 2001), which makes the step independent of the current sd: a reward of 1 with
+    /// lr 0.5 moves the mean half-way to the action.
+    pub fn update(&mut self, tool: usize, x: f64, y: f64, r: f64, lr: f64, max_step: f64, natural: bool) {
         if r == 0.0 || lr == 0.0 {
             return;
         }
         let g = self.grad_log_prob(tool, x, y);
         let mut step: Vec<f64> = g.iter().map(|gi| lr * r * gi).collect();
         let base = tool * PER_TOOL;
+        if natural {
+            for d in 0..2 {
+                let sd = libm::exp(self.theta[base + 3 + d]);
+                step[base + 1 + d] *= sd * sd;
+                step[base + 3 + d] *= 0.5;
+            }
+        }
         for (d, v) in [x, y].into_iter().enumerate() {
             let gap = (v / self.scale - self.theta[base + 1 + d]).abs();
             step[base + 1 + d] = step[base + 1 + d].clamp(-gap, gap);

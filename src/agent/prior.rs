@@ -1,8 +1,9 @@
 //! Where placements are proposed before anything is learnt.
 //!
 //! The object-based prior (paper): pick a movable (blue or red) object uniformly, x uniform
-//! over its x-extent widened by a margin on each side, y from N(object centre y, sd)
-//! truncated to the scene, so tools land above or below the objects that can be moved.
+//! over its x-extent widened by a margin on each side, y either from N(object centre y, sd)
+//! truncated to the scene or uniform above or below the object ([`PriorY`]), so tools land
+//! above or below the objects that can be moved.
 //! Placements that collide are resampled. The uniform sampler (the `no-prior` and `guessing`
 //! models) draws x and y uniformly over the scene instead.
 //!
@@ -16,6 +17,7 @@ use crate::placement::PlacementChecker;
 use crate::world::{PhysicsConfig, World};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 /// A uniform index in 0..n (n > 0), the same on 32- and 64-bit targets.
 pub fn index(rng: &mut ChaCha8Rng, n: usize) -> usize {
@@ -39,6 +41,17 @@ pub struct Extent {
     pub y_centre: f64,
 }
 
+/// How the prior places y relative to the chosen object.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorY {
+    /// N(object centre y, `prior_y_sd`) truncated to the scene.
+    Gaussian,
+    /// Above or below the object with equal probability, uniform between the object and the
+    /// scene's top (or bottom).
+    AboveBelow,
+}
+
 /// The object-based prior of one level.
 #[derive(Clone, Debug)]
 pub struct Prior {
@@ -46,12 +59,19 @@ pub struct Prior {
     pub width: f64,
     pub height: f64,
     pub x_margin: f64,
+    pub y: PriorY,
     pub y_sd: f64,
 }
 
 impl Prior {
     /// The movable objects of `level` as they are before anything moves.
-    pub fn new(level: &Level, physics: &PhysicsConfig, x_margin: f64, y_sd: f64) -> Result<Prior, AgentError> {
+    pub fn new(
+        level: &Level,
+        physics: &PhysicsConfig,
+        x_margin: f64,
+        y: PriorY,
+        y_sd: f64,
+    ) -> Result<Prior, AgentError> {
         let world = World::new(level, None, physics, None);
         let mut objects = Vec::new();
         for &i in world.dynamic_bodies() {
@@ -80,23 +100,37 @@ impl Prior {
         if objects.is_empty() {
             return Err(AgentError::NoMovableObject { level: level.id.clone() });
         }
-        Ok(Prior { objects, width: level.dims.x, height: level.dims.y, x_margin, y_sd })
+        Ok(Prior { objects, width: level.dims.x, height: level.dims.y, x_margin, y, y_sd })
     }
 
     /// One candidate point (not yet checked for validity).
     pub fn sample_point(&self, rng: &mut ChaCha8Rng) -> (f64, f64) {
         let o = &self.objects[index(rng, self.objects.len())];
         let x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin).clamp(0.0, self.width);
-        // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely loops.
-        let mut y = None;
-        for _ in 0..64 {
-            let v = o.y_centre + self.y_sd * std_normal(rng);
-            if v > 0.0 && v < self.height {
-                y = Some(v);
-                break;
+        let y = match self.y {
+            PriorY::Gaussian => {
+                // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely
+                // loops.
+                let mut y = None;
+                for _ in 0..64 {
+                    let v = o.y_centre + self.y_sd * std_normal(rng);
+                    if v > 0.0 && v < self.height {
+                        y = Some(v);
+                        break;
+                    }
+                }
+                y.unwrap_or_else(|| uniform(rng, 0.0, self.height))
             }
-        }
-        let y = y.unwrap_or_else(|| uniform(rng, 0.0, self.height));
+            PriorY::AboveBelow => {
+                let (below, above) = (o.y_min.clamp(0.0, self.height), o.y_max.clamp(0.0, self.height));
+                let go_above = rng.random::<f64>() < 0.5;
+                if (go_above && above < self.height) || below <= 0.0 {
+                    uniform(rng, above, self.height)
+                } else {
+                    uniform(rng, 0.0, below)
+                }
+            }
+        };
         (x, y)
     }
 

@@ -1,0 +1,246 @@
+//! The SSUP agent: prior, policy gradient, determinism, solving Basic, evaluation shards,
+//! and the native side of the native/wasm event fixture.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use vtools::agent::eval::{self, EvalSpec, Shard};
+use vtools::agent::policy::Policy;
+use vtools::agent::prior::{Prior, PriorY, Proposer};
+use vtools::agent::{Agent, AgentConfig, AgentEvent, Model};
+use vtools::{catalog, PhysicsConfig, PlacementChecker};
+
+/// A cheap configuration for tests that only need the loop's mechanics.
+fn small() -> AgentConfig {
+    AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 3, max_attempts: 4, ..AgentConfig::default() }
+}
+
+fn events(level: &str, model: Model, cfg: &AgentConfig, seed: u64) -> Vec<AgentEvent> {
+    let mut a = Agent::new(catalog::load(level).unwrap(), model, cfg.clone(), seed).unwrap();
+    let mut out = Vec::new();
+    loop {
+        let e = a.step();
+        out.push(e.clone());
+        if e.is_terminal() {
+            break;
+        }
+    }
+    assert_eq!(a.step(), *out.last().unwrap(), "a finished agent repeats its terminal event");
+    out
+}
+
+#[test]
+fn prior_proposes_valid_placements_near_movable_objects() {
+    let physics = PhysicsConfig::default();
+    let cfg = AgentConfig::default();
+    for y_rule in [PriorY::Gaussian, PriorY::AboveBelow] {
+        for id in ["Basic", "Catapult", "Towers_B", "Unsupport", "Shafts_B", "Table_A"] {
+            let level = catalog::load(id).unwrap();
+            let checker = PlacementChecker::new(&level);
+            let prior = Prior::new(&level, &physics, cfg.prior_x_margin, y_rule, cfg.prior_y_sd).unwrap();
+            let names: Vec<&str> = prior.objects.iter().map(|o| o.name.as_str()).collect();
+            for o in &level.objects {
+                assert_eq!(names.contains(&o.name.as_str()), !o.is_static(), "{id}: {} in the prior", o.name);
+            }
+            let proposer = Proposer::Prior(prior.clone());
+            let mut rng = ChaCha8Rng::seed_from_u64(11);
+            let (mut raw_valid, mut raw) = (0, 0);
+            for t in &level.tools {
+                let mut xs = Vec::new();
+                for _ in 0..100 {
+                    let (x, y) = proposer.sample_valid(&mut rng, &checker, &t.name, 1000).expect("a valid placement");
+                    assert!(checker.check(&t.name, x, y).is_ok(), "{id}: {} at ({x}, {y}) is invalid", t.name);
+                    assert!(prior.near_object(x), "{id}: x = {x} is not within reach of a movable object");
+                    assert!(y > 0.0 && y < level.dims.y);
+                    if y_rule == PriorY::AboveBelow {
+                        let clear = |o: &vtools::agent::prior::Extent| {
+                            x >= o.x_min - prior.x_margin
+                                && x <= o.x_max + prior.x_margin
+                                && (y >= o.y_max || y <= o.y_min)
+                        };
+                        assert!(prior.objects.iter().any(clear), "{id}: ({x}, {y}) is not above or below an object");
+                    }
+                    xs.push(x);
+                }
+                let hi = xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let lo = xs.iter().cloned().fold(f64::INFINITY, f64::min);
+                assert!(hi - lo > 20.0, "{id}: samples of {} do not spread ({} px)", t.name, hi - lo);
+                // The raw point distribution does propose colliding placements: resampling is real.
+                for _ in 0..200 {
+                    let (x, y) = prior.sample_point(&mut rng);
+                    raw += 1;
+                    raw_valid += checker.check(&t.name, x, y).is_ok() as usize;
+                }
+            }
+            assert!(raw_valid < raw, "{id}: every raw prior point was valid");
+        }
+    }
+}
+
+#[test]
+fn policy_gradient_matches_finite_differences() {
+    let mut p = Policy::new(3, [300.0, 300.0], 50.0, (5.0, 300.0), (600.0, 600.0));
+    // Unequal parameters, so that every term of the gradient matters.
+    let theta = [0.3, 2.0, 7.5, 0.2, -0.4, -0.5, 5.0, 4.0, -0.1, 0.3, 0.1, 9.0, 1.5, 0.6, -0.8];
+    p.theta.copy_from_slice(&theta);
+    for &(tool, x, y) in &[(0usize, 130.0, 350.0), (1, 260.0, 180.0), (2, 455.0, 90.0)] {
+        let g = p.grad_log_prob(tool, x, y);
+        for i in 0..theta.len() {
+            let h = 1e-5;
+            let (mut up, mut down) = (theta.to_vec(), theta.to_vec());
+            up[i] += h;
+            down[i] -= h;
+            let num = (p.log_prob_with(&up, tool, x, y) - p.log_prob_with(&down, tool, x, y)) / (2.0 * h);
+            assert!((g[i] - num).abs() <= 1e-6 * (1.0 + num.abs()), "param {i}, tool {tool}: {} vs {num}", g[i]);
+        }
+    }
+    // The update is that gradient: theta += lr r grad (no safeguard active for a near action).
+    let g = p.grad_log_prob(1, 240.0, 210.0);
+    let before = p.theta.clone();
+    p.update(1, 240.0, 210.0, 0.8, 0.01, 0.5, false);
+    for i in 0..theta.len() {
+        assert!((p.theta[i] - (before[i] + 0.01 * 0.8 * g[i])).abs() < 1e-12, "param {i}");
+    }
+    // A rewarded action raises its own probability.
+    let lp = p.log_prob(1, 240.0, 210.0);
+    p.update(1, 240.0, 210.0, 1.0, 0.2, 0.5, true);
+    assert!(p.log_prob(1, 240.0, 210.0) > lp);
+}
+
+#[test]
+fn same_seed_same_events_and_other_seed_other_events() {
+    let cfg = small();
+    let a = events("Basic", Model::Ssup, &cfg, 5);
+    let b = events("Basic", Model::Ssup, &cfg, 5);
+    assert_eq!(a, b);
+    let c = events("Basic", Model::Ssup, &cfg, 6);
+    assert_ne!(a, c);
+    // Real attempts are the game's noiseless runs.
+    let level = catalog::load("Basic").unwrap();
+    for e in a.iter().chain(&c) {
+        if let AgentEvent::Action { tool, x, y, solved, .. } = e {
+            let o =
+                vtools::simulate(&level, Some(&vtools::Action::new(tool.clone(), *x, *y)), &PhysicsConfig::default());
+            assert_eq!(o.status.is_solved(), *solved, "{tool} at ({x}, {y})");
+        }
+    }
+    // One JSON object per event, tagged by kind, readable back.
+    for e in &a {
+        let v: serde_json::Value = serde_json::from_str(&serde_json::to_string(e).unwrap()).unwrap();
+        assert!(v["event"].is_string());
+        let back: AgentEvent = serde_json::from_value(v).unwrap();
+        assert_eq!(std::mem::discriminant(&back), std::mem::discriminant(e));
+    }
+}
+
+#[test]
+fn ssup_solves_basic_within_ten_attempts() {
+    let level = catalog::load("Basic").unwrap();
+    let mut solved = 0;
+    for seed in 0..10 {
+        let mut a = Agent::new(level.clone(), Model::Ssup, AgentConfig::default(), seed).unwrap();
+        if let AgentEvent::Solved { attempts, .. } = a.run() {
+            solved += (attempts <= 10) as usize;
+        }
+    }
+    assert!(solved >= 9, "solved {solved} of 10");
+}
+
+#[test]
+fn models_behave_as_named() {
+    let cfg = small();
+    for model in Model::ALL {
+        assert_eq!(model.as_str().parse::<Model>().unwrap(), model);
+        let ev = events("Launch_A", model, &cfg, 3);
+        let count = |f: fn(&AgentEvent) -> bool| ev.iter().filter(|e| f(e)).count();
+        let actions = count(|e| matches!(e, AgentEvent::Action { .. }));
+        let thinking = count(|e| {
+            matches!(e, AgentEvent::PriorSample { .. } | AgentEvent::Proposal { .. } | AgentEvent::Simulated { .. })
+        });
+        assert!(actions >= 1 && actions <= cfg.max_attempts);
+        assert_eq!(thinking > 0, model.simulates(), "{model}: internal simulations");
+        if matches!(model, Model::NoPrior | Model::Guessing) {
+            assert!(ev.iter().all(|e| !matches!(e, AgentEvent::Proposal { source: vtools::agent::Source::Prior, .. })));
+        }
+    }
+    assert!("ssup-lite".parse::<Model>().is_err());
+    // no-update keeps its starting policy whatever it sees.
+    let mut a = Agent::new(catalog::load("Catapult").unwrap(), Model::NoUpdate, small(), 1).unwrap();
+    let start = a.policy().clone();
+    a.run();
+    assert_eq!(*a.policy(), start);
+    let mut b = Agent::new(catalog::load("Catapult").unwrap(), Model::Ssup, small(), 1).unwrap();
+    b.run();
+    assert_ne!(*b.policy(), start, "ssup learns");
+}
+
+#[test]
+fn config_loads_with_defaults_and_rejects_unknown_fields() {
+    let c = AgentConfig::from_json(r#"{"n_sims": 2, "threshold": 0.7}"#).unwrap();
+    assert_eq!((c.n_sims, c.threshold), (2, 0.7));
+    assert_eq!(c.max_attempts, AgentConfig::default().max_attempts);
+    assert!(AgentConfig::from_json(r#"{"n_sim": 2}"#).is_err());
+    assert!(AgentConfig::from_json(r#"{"n_sims": 0}"#).is_err());
+    assert!(AgentConfig::from_json(r#"{"epsilon": 1.5}"#).is_err());
+}
+
+#[test]
+fn sharded_eval_merges_into_the_unsharded_output() {
+    let spec = |shard| EvalSpec {
+        // Listed out of catalog order: the output is in catalog order anyway.
+        levels: eval::catalog_order(&["Gap", "Basic"]),
+        model: Model::Ssup,
+        cfg: small(),
+        physics: PhysicsConfig::default(),
+        runs: 3,
+        seed: 9,
+        shard,
+    };
+    let whole = eval::eval(&spec(None), &|| {}).unwrap();
+    let csv = whole.csv(small().max_attempts);
+    let parts: Vec<(String, String)> = (0..2)
+        .map(|i| {
+            let r = eval::eval(&spec(Some(Shard { index: i, count: 2 })), &|| {}).unwrap();
+            (format!("shard{i}.csv"), r.csv(small().max_attempts))
+        })
+        .collect();
+    assert_ne!(parts[0].1, csv, "a shard holds only part of the runs");
+    assert_eq!(eval::merge(&parts).unwrap(), csv);
+    assert!(eval::merge(&[parts[0].clone(), parts[0].clone()]).is_err(), "duplicate runs are refused");
+    // The authors' schema: k rows with TotalAttempts k if solved at k, else max rows of max.
+    let (rows, _) = vtools::data::read_model_rows("m", &csv, false).unwrap();
+    assert_eq!(rows[0].trial, "Basic");
+    for r in &whole.runs {
+        let mine: Vec<_> = rows.iter().filter(|x| x.trial == r.level && x.idx == r.idx as i64).collect();
+        let total = if r.solved { r.attempts.len() } else { small().max_attempts };
+        assert_eq!(mine.len(), r.attempts.len());
+        assert!(mine.iter().enumerate().all(|(i, x)| x.attempt == i as i64 && x.total_attempts == total as i64));
+        assert_eq!(r.solved || r.attempts.len() == small().max_attempts, true);
+    }
+    assert!("2/2".parse::<Shard>().is_err() && "1/0".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
+    assert_eq!(eval::run_seed(9, "Basic", 1), eval::run_seed(9, "Basic", 1));
+    assert_ne!(eval::run_seed(9, "Basic", 1), eval::run_seed(9, "Gap", 1));
+}
+
+/// The run that tests/wasm_agent.rs replays in wasm (keep the two in step).
+fn fixture_config() -> AgentConfig {
+    AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, max_attempts: 3, ..AgentConfig::default() }
+}
+
+/// The fixture holds a header line and one JSON line per event, compared as text (bit-exact
+/// floats). Regenerate it after a physics change with
+/// `VTOOLS_BLESS=1 cargo test --release --test agent native_events_match_fixture`.
+#[test]
+fn native_events_match_fixture() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/agent_basic.jsonl");
+    let cfg = fixture_config();
+    let header = serde_json::json!({ "level": "Basic", "model": "ssup", "seed": 7, "config": cfg }).to_string();
+    let lines: Vec<String> =
+        events("Basic", Model::Ssup, &cfg, 7).iter().map(|e| serde_json::to_string(e).unwrap()).collect();
+    let text = format!("{header}\n{}\n", lines.join("\n"));
+    if std::env::var_os("VTOOLS_BLESS").is_some() {
+        std::fs::write(path, &text).unwrap();
+    }
+    let want = std::fs::read_to_string(path).unwrap();
+    assert!(want.starts_with(&format!("{header}\n")), "the fixture was made with another configuration");
+    assert_eq!(text, want, "events differ from the fixture (physics changed? see the comment above)");
+}
