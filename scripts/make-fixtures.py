@@ -38,36 +38,44 @@ def main():
     levels = sorted({r["Trial"] for r in rows})
     for level in levels:
         for want in (True, False):
-            picked = 0
-            for i, r in enumerate(rows):
-                if picked == 3:
+            picked = []
+            # Robust rows first (their original outcome does not hinge on a pixel); other
+            # recorded rows only where no robust one is reproduced (Shafts_B's successes).
+            for robust in ("True", "False"):
+                for i, r in enumerate(rows):
+                    if len(picked) == 3:
+                        break
+                    if r["Trial"] != level or r["Robust"] != robust or (r["SuccessPlace"] == "True") != want:
+                        continue
+                    x, y = float(r["PosX"]), float(r["PosY"])
+                    o = run(level, r["Tool"], x, y)["outcome"]
+                    if (o["status"] == "solved") != want:
+                        continue
+                    picked.append({"level": level, "tool": r["Tool"], "x": x, "y": y, "solved": want,
+                                   "source": f"humans_original.csv line {i + 2}, Robust={robust}"})
+                if picked:
                     break
-                if r["Trial"] != level or r["Robust"] != "True" or (r["SuccessPlace"] == "True") != want:
-                    continue
-                x, y = float(r["PosX"]), float(r["PosY"])
-                o = run(level, r["Tool"], x, y)["outcome"]
-                if (o["status"] == "solved") != want:
-                    continue
-                known.append({"level": level, "tool": r["Tool"], "x": x, "y": y, "solved": want,
-                              "source": f"humans_original.csv line {i + 2}"})
-                picked += 1
-            if picked == 0:
-                sys.exit(f"no robust {'success' if want else 'failure'} of {level} is reproduced")
+            if not picked:
+                sys.exit(f"no recorded {'success' if want else 'failure'} of {level} is reproduced")
+            known.extend(picked)
     others = json.loads(vt("levels", "--json"))
     for e in others:
         if e["group"] not in ("validation", "intro"):
             continue
         level = e["id"]
         pts = "/tmp/vtools-fixture-grid.csv"
-        vt("grid", level, "--step", "10", "--points", pts)
         found = {True: None, False: None}
-        for p in csv.DictReader(open(pts)):
-            if p["valid"] != "true":
-                continue
-            s = p["solved"] == "true"
-            if found[s] is None:
-                found[s] = {"level": level, "tool": p["tool"], "x": float(p["x"]), "y": float(p["y"]),
-                            "solved": s, "source": "grid search, step 10"}
+        for step in ("25", "10"):
+            if all(found.values()):
+                break
+            vt("grid", level, "--step", step, "--points", pts)
+            for p in csv.DictReader(open(pts)):
+                if p["valid"] != "true":
+                    continue
+                s = p["solved"] == "true"
+                if found[s] is None:
+                    found[s] = {"level": level, "tool": p["tool"], "x": float(p["x"]), "y": float(p["y"]),
+                                "solved": s, "source": f"grid search, step {step}"}
         for s in (True, False):
             if found[s] is None:
                 sys.exit(f"no {'solving' if s else 'failing'} placement found for {level}")

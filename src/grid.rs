@@ -75,3 +75,61 @@ pub fn grid_points(level: &Level, step: f64, cfg: &PhysicsConfig) -> Vec<GridPoi
         GridPoint { tool: action.tool, x, y, solved }
     })
 }
+
+/// One row of the authors' `guessing_stats.csv` (no header: level, tool, probability that a
+/// random valid placement of that tool solves the level).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Guessing {
+    pub level: String,
+    pub tool: String,
+    pub p: f64,
+}
+
+/// Reads `guessing_stats.csv`; `UnSupport` is the published spelling of Unsupport.
+pub fn read_guessing(file: &str, text: &str) -> Result<Vec<Guessing>, crate::data::DataError> {
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() < 3 || line.trim().is_empty() {
+            continue;
+        }
+        let p = f[2].parse::<f64>().map_err(|_| crate::data::DataError {
+            file: file.to_string(),
+            line: i as u64 + 1,
+            message: format!("'{}' is not a probability", f[2]),
+        })?;
+        let level = if f[0] == "UnSupport" { "Unsupport" } else { f[0] };
+        out.push(Guessing { level: level.to_string(), tool: f[1].to_string(), p });
+    }
+    Ok(out)
+}
+
+/// How our grid's solve fractions compare with the authors' exhaustive ones.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GuessingFit {
+    /// Level-tool pairs present in both.
+    pub pairs: usize,
+    pub pearson_r: Option<f64>,
+    /// Levels with solutions in the authors' statistics but none on our grid.
+    pub unsolvable_here: Vec<String>,
+}
+
+pub fn fit_guessing(ours: &[(String, String, f64)], theirs: &[Guessing]) -> GuessingFit {
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    let mut levels: Vec<&str> = Vec::new();
+    for g in theirs {
+        if let Some((_, _, p)) = ours.iter().find(|(l, t, _)| *l == g.level && *t == g.tool) {
+            xs.push(g.p);
+            ys.push(*p);
+            if !levels.contains(&g.level.as_str()) {
+                levels.push(&g.level);
+            }
+        }
+    }
+    let level_has = |l: &str, f: &dyn Fn(&str, &str) -> f64| theirs.iter().filter(|g| g.level == l).any(|g| f(l, &g.tool) > 0.0);
+    let theirs_p = |l: &str, t: &str| theirs.iter().find(|g| g.level == l && g.tool == t).map_or(0.0, |g| g.p);
+    let ours_p = |l: &str, t: &str| ours.iter().find(|(a, b, _)| a == l && b == t).map_or(0.0, |x| x.2);
+    let unsolvable_here =
+        levels.iter().filter(|l| level_has(l, &theirs_p) && !level_has(l, &ours_p)).map(|l| l.to_string()).collect();
+    GuessingFit { pairs: xs.len(), pearson_r: crate::compare::pearson(&xs, &ys), unsolvable_here }
+}

@@ -77,6 +77,9 @@ enum Command {
         /// Write every grid placement (level,tool,x,y,valid,solved) as CSV here.
         #[arg(long, value_name = "FILE")]
         points: Option<PathBuf>,
+        /// Correlate the solve fractions with the authors' exhaustive guessing_stats.csv.
+        #[arg(long, value_name = "CSV")]
+        guessing: Option<PathBuf>,
     },
     /// Compare model runs with human placements (paper's definitions): per-level solve rates
     /// and placements, Pearson r and RMSE with bootstrap 95% intervals.
@@ -311,7 +314,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
             }
         }
-        Command::Grid { level, step, json, points } => {
+        Command::Grid { level, step, json, points, guessing } => {
             if !(*step > 0.0) {
                 return Err(format!("--step must be positive, got {step}"));
             }
@@ -336,8 +339,27 @@ fn run(cli: &Cli) -> Result<(), String> {
             if let Some(path) = points {
                 write(path, &csv)?;
             }
+            let fit = match guessing {
+                None => None,
+                Some(path) => {
+                    let theirs = vtools::grid::read_guessing(&path.display().to_string(), &read(path)?)
+                        .map_err(|e| e.to_string())?;
+                    let ours: Vec<(String, String, f64)> = all
+                        .iter()
+                        .flat_map(|(l, m)| m.iter().map(move |(t, g)| (l.clone(), t.clone(), g.p)))
+                        .collect();
+                    let fit = vtools::grid::fit_guessing(&ours, &theirs);
+                    println!(
+                        "guessing: {} level-tool pairs, Pearson r {}, levels solvable there but not here: {}",
+                        fit.pairs,
+                        fit.pearson_r.map_or("-".into(), |r| format!("{r:.3}")),
+                        if fit.unsolvable_here.is_empty() { "none".into() } else { fit.unsolvable_here.join(", ") }
+                    );
+                    Some(fit)
+                }
+            };
             if *json {
-                println!("{}", serde_json::json!({ "step": step, "levels": all }));
+                println!("{}", serde_json::json!({ "step": step, "levels": all, "guessing": fit }));
             }
         }
         Command::Compare { model, humans, plot, json, seed, bootstrap } => {

@@ -105,7 +105,7 @@ pub struct Simulation {
     ticks: u32,
     steps: u32,
     finished: Option<Status>,
-    /// All bodies asleep or at rest: the remaining ticks need no physics.
+    /// Every body at rest: the remaining ticks need no physics.
     frozen: bool,
     /// Consecutive ticks at rest (see `PhysicsConfig::rest_speed`).
     rest_ticks: u32,
@@ -155,8 +155,7 @@ impl Simulation {
                 let at_rest = self.world.max_point_speed() < self.cfg.rest_speed;
                 self.rest_ticks = if at_rest { self.rest_ticks + 1 } else { 0 };
             }
-            self.frozen = (self.cfg.sleep && self.world.all_asleep())
-                || (self.cfg.rest_speed > 0.0 && self.rest_ticks >= self.cfg.rest_ticks);
+            self.frozen = self.cfg.rest_speed > 0.0 && self.rest_ticks >= self.cfg.rest_ticks;
         }
         self.clock += self.cfg.tick_s;
         self.ticks += 1;

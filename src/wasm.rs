@@ -109,3 +109,23 @@ impl Game {
         self.inner.reset()
     }
 }
+
+/// The host's monotonic clock in ms (`performance.now()`), for benchmarks only.
+fn now_ms() -> f64 {
+    js_sys::Reflect::get(&js_sys::global(), &JsValue::from_str("performance"))
+        .ok()
+        .and_then(|p| {
+            let f = js_sys::Reflect::get(&p, &JsValue::from_str("now")).ok()?;
+            js_sys::Function::from(f).call0(&p).ok()?.as_f64()
+        })
+        .unwrap_or_else(js_sys::Date::now)
+}
+
+/// `vtools bench` in wasm: times the first `per_level` placements per level of a CSV in the
+/// human schema; returns the same report (`{median_ms, placements_per_s, levels, ...}`).
+#[wasm_bindgen(js_name = benchPlacements)]
+pub fn bench_placements(csv: &str, per_level: usize) -> Result<JsValue, JsError> {
+    let rows = crate::data::read_placements("placements.csv", csv).map_err(err)?;
+    let rows = crate::bench::first_per_level(&rows, per_level);
+    to_js(&crate::bench::bench(&rows, &crate::PhysicsConfig::default(), &now_ms).map_err(err)?)
+}

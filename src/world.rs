@@ -9,7 +9,14 @@ use rapier2d::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Every numerical choice that makes rapier behave like the original engine (chipmunk-js
-/// 6.1.2 stepped by the authors' `runGW`). One place, documented, serialisable.
+/// 6.1.2 stepped by the authors' `runGW`), in one place. Serialisable: `vtools --physics FILE`
+/// takes any subset of these fields as JSON.
+///
+/// How the defaults were chosen: the original's update order and timing are reproduced
+/// exactly (`chipmunk_step_order`, 11 steps per tick, no sleeping); its contact model is
+/// reproduced inside rapier's solver by the contact hook (`chipmunk_contacts`); the remaining
+/// numbers were swept against the outcomes of all 6,547 recorded human placements and against
+/// frame-by-frame reference trajectories (see the README's physics section).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct PhysicsConfig {
@@ -24,75 +31,55 @@ pub struct PhysicsConfig {
     pub horizon_s: f64,
     /// rapier's `length_unit`: pixels per "metre" for its internal tolerances.
     pub length_unit: f32,
-    /// rapier's `num_solver_iterations` (substeps of the TGS-soft solver).
+    /// rapier's `num_solver_iterations` (solver substeps). 1: the original integrates once
+    /// per step; substeps would apply gravity in fractions and fall a different distance.
     pub solver_iterations: usize,
-    /// rapier's `num_internal_pgs_iterations`.
+    /// rapier's `num_internal_pgs_iterations`: the original's 10 impulse iterations.
     pub pgs_iterations: usize,
-    /// rapier's `num_internal_stabilization_iterations`.
+    /// rapier's `num_internal_stabilization_iterations`. 0: a single pass solves normal and
+    /// friction impulses together, as the original does, and positions move with its result.
     pub stabilization_iterations: usize,
-    /// Contact softness between dynamic bodies (Hz, damping ratio).
+    /// Contact softness (Hz, damping ratio), dynamic and static contacts alike. Stiff and
+    /// heavily damped: velocity constraints rigid (cfm ~ 1) and a small position correction
+    /// per step (frequency 48.5 Hz, damping 100: 1.5 % of the penetration per step).
     pub contact_frequency: f32,
     pub contact_damping: f32,
-    /// Contact softness against static geometry.
-    pub static_contact_frequency: f32,
-    pub static_contact_damping: f32,
     pub warmstart_coefficient: f32,
-    /// Allowed penetration, in `length_unit`s (0.001 x 100 = 0.1 px: chipmunk's collision slop).
-    pub normalized_allowed_linear_error: f32,
+    /// Contacts are generated this far apart (in `length_unit`s); with `chipmunk_contacts`
+    /// only overlapping ones are solved.
     pub normalized_prediction_distance: f32,
     pub normalized_max_corrective_velocity: f32,
-    pub contact_clustering: bool,
+    /// Must stay false with `chipmunk_contacts`: a recycled contact skips the hook.
     pub contact_recycling: bool,
-    /// Solve friction in the biased (position-correcting) pass too, not only in the
-    /// stabilization pass. The original solves friction in every iteration.
-    pub friction_in_bias_pass: bool,
     /// Solid polygons are shrunk by this many px. Boxes that touch exactly side by side
     /// otherwise get spurious deep contacts in rapier and stacks blow apart at once.
     pub polygon_inset: f64,
-    /// Continuous collision detection on balls (small and fast).
-    pub ccd_balls: bool,
-    /// Let resting bodies sleep. The original never sleeps; rapier's sleeping only freezes
-    /// bodies that are at rest, and a run whose bodies all sleep ends early (nothing can
-    /// change any more), which is what makes simulation fast.
-    pub sleep: bool,
-    /// rapier's `normalized_linear_threshold` for sleeping (length units per s).
-    pub sleep_linear_threshold: f32,
-    /// Seconds below the threshold before a body sleeps.
-    pub sleep_time: f32,
-    /// Added to every contact's separation (px) before solving: the original lets shapes
-    /// sink this far into each other before pushing them apart (chipmunk's collision slop).
-    pub contact_slop: f32,
-    /// On the step a contact starts with an approaching velocity, raise its friction by the
-    /// factor (1 + restitution). The original solves the bounce inside its iterations, so the
-    /// friction limit (mu x accumulated normal impulse) includes the bounce impulse; rapier adds
-    /// the bounce after solving friction.
-    pub bounce_friction: bool,
-    /// Keep rapier's speculative contacts (shapes not yet touching but about to). The
-    /// original only sees a contact once shapes overlap: it lets a fast body sink into what
-    /// it hits during one step and then pushes it out slowly. False drops solver contacts
-    /// with positive separation.
-    pub speculative_contacts: bool,
-    /// Solve contacts the original's way inside rapier's solver (through the contact hook):
-    /// contacts only between overlapping shapes; no push-out for the first `contact_slop` px of
-    /// overlap and `erp` of the rest per step; the bounce (restitution x approach speed, on
-    /// every contact, every step) is a separation-velocity target inside the iterations, so
-    /// friction sees it and positions move with it in the same step. Use with
-    /// `stabilization_iterations = 0` (one pass, friction included) and stiff contacts.
+    /// rapier's `max_ccd_substeps`. rapier sweeps every fast body against fixed geometry and
+    /// stops it at the time of impact; the original has no CCD (fast bodies sink into what
+    /// they hit), so 0 turns it off.
+    pub ccd_substeps: usize,
+    /// Solve contacts the original's way inside rapier's solver, through the contact hook:
+    /// only overlapping shapes are in contact; the first `contact_slop` px of overlap are not
+    /// pushed out; the bounce (restitution x approach speed, on every contact at every step)
+    /// is a separation-velocity target inside the iterations, so friction sees it and
+    /// positions move with it in the same step, and rapier's own end-of-step bounce is off.
     pub chipmunk_contacts: bool,
-    /// Multiplies every contact's restitution (1 = the combined coefficients as they are).
-    pub restitution_scale: f32,
-    /// End a run early once every dynamic body has moved slower than this (px/s, at its
-    /// farthest point) for `rest_ticks` consecutive ticks: a world at rest stays at rest, so
-    /// the outcome is already decided. 0 disables. Checked against full runs on the human data.
-    pub rest_speed: f64,
-    pub rest_ticks: u32,
-    /// Two solid shapes "touch" (SpecificTouch) when closer than this (px).
-    pub touch_distance: f64,
+    /// Overlap (px) the original tolerates before pushing shapes apart (its collision slop).
+    pub contact_slop: f32,
     /// Start every body with one step of gravity taken off its velocity. The original
     /// engine moves bodies with the previous step's velocity (positions, then collisions,
     /// then velocities); rapier integrates velocities first. Shifting the initial velocity by
     /// one step makes rapier's positions follow the original's update order exactly.
     pub chipmunk_step_order: bool,
+    /// End a run early once every dynamic body has moved slower than this (px/s, at its
+    /// farthest point) for `rest_ticks` consecutive ticks: a world at rest stays at rest, so
+    /// the outcome is decided. 0 disables. (The original never sleeps, and rapier's sleeping
+    /// changes how a resting body reacts when woken; this exit leaves the dynamics alone.)
+    /// Checked against full runs: identical outcomes on all 6,547 human placements.
+    pub rest_speed: f64,
+    pub rest_ticks: u32,
+    /// Two solid shapes "touch" (SpecificTouch) when closer than this (px).
+    pub touch_distance: f64,
 }
 
 impl Default for PhysicsConfig {
@@ -103,34 +90,23 @@ impl Default for PhysicsConfig {
             tick_s: 0.1,
             horizon_s: 20.0,
             length_unit: 100.0,
-            solver_iterations: 4,
-            pgs_iterations: 1,
-            stabilization_iterations: 1,
-            contact_frequency: 30.0,
-            contact_damping: 10.0,
-            static_contact_frequency: 60.0,
-            static_contact_damping: 10.0,
+            solver_iterations: 1,
+            pgs_iterations: 10,
+            stabilization_iterations: 0,
+            contact_frequency: 48.5,
+            contact_damping: 100.0,
             warmstart_coefficient: 1.0,
-            normalized_allowed_linear_error: 0.001,
             normalized_prediction_distance: 0.002,
             normalized_max_corrective_velocity: 3.0,
-            contact_clustering: true,
-            contact_recycling: true,
-            friction_in_bias_pass: false,
+            contact_recycling: false,
             polygon_inset: 0.01,
-            ccd_balls: false,
-            sleep: true,
-            sleep_linear_threshold: 0.05,
-            sleep_time: 0.5,
-            contact_slop: 0.0,
-            bounce_friction: false,
-            restitution_scale: 1.0,
-            speculative_contacts: true,
-            chipmunk_contacts: false,
-            rest_speed: 0.0,
-            rest_ticks: 10,
-            touch_distance: 0.1,
+            ccd_substeps: 0,
+            chipmunk_contacts: true,
+            contact_slop: 0.1,
             chipmunk_step_order: true,
+            rest_speed: 0.05,
+            rest_ticks: 30,
+            touch_distance: 0.1,
         }
     }
 }
@@ -189,22 +165,13 @@ pub struct ContactPoint {
 
 struct Hooks {
     noise: Option<CollisionNoise>,
-    slop: f32,
-    bounce_friction: bool,
-    restitution_scale: f32,
-    speculative: bool,
-    /// Some(push-out rate, 1/s) when contacts are solved the original's way.
-    chipmunk: Option<f32>,
+    /// Some((slop, push-out rate in 1/s)) when contacts are solved the original's way.
+    chipmunk: Option<(f32, f32)>,
 }
 
 impl Hooks {
     fn active(&self) -> bool {
-        self.noise.is_some()
-            || self.slop != 0.0
-            || self.bounce_friction
-            || self.restitution_scale != 1.0
-            || !self.speculative
-            || self.chipmunk.is_some()
+        self.noise.is_some() || self.chipmunk.is_some()
     }
 }
 
@@ -213,51 +180,28 @@ impl PhysicsHooks for Hooks {
         let (b1, b2) = (context.rigid_body1, context.rigid_body2);
         let bodies = context.bodies;
         let Some(m) = context.rigid_mut() else { return };
-        if !self.speculative {
-            m.solver_contacts.retain(|c| c.dist <= 0.0);
-        }
-        *m.restitution *= self.restitution_scale;
         if let Some(noise) = &self.noise {
             let mut n = [m.normal.x, m.normal.y];
             noise.perturb(&mut n, m.restitution, m.user_data);
             *m.normal = Vector::new(n[0], n[1]);
         }
+        let Some((slop, erp_inv_dt)) = self.chipmunk else { return };
         let vel = |h: Option<RigidBodyHandle>, p: Vector| {
             h.and_then(|h| bodies.get(h)).map(|rb| rb.velocity_at_point(p)).unwrap_or(Vector::ZERO)
         };
-        if self.bounce_friction && *m.restitution > 0.0 {
-            let normal = *m.normal;
-            let impact = m.solver_contacts.iter().any(|c| {
-                let cid = c.contact_indices()[0] as usize;
-                let fresh = m.manifold.points.get(cid).is_some_and(|p| p.data.impulse == 0.0);
-                fresh && (vel(b2, c.anchor2) - vel(b1, c.anchor1)).dot(normal) < -1.0
-            });
-            if impact {
-                *m.friction *= 1.0 + *m.restitution;
-            }
+        let normal = *m.normal;
+        let e = *m.restitution;
+        m.solver_contacts.retain(|c| c.dist <= 0.0);
+        for c in m.solver_contacts.iter_mut() {
+            // The solver pushes apart at `-dist x erp_inv_dt`: a separation target of
+            // (overlap beyond the slop) x erp plus the bounce.
+            let approach = -(vel(b2, c.anchor2) - vel(b1, c.anchor1)).dot(normal);
+            let bounce = e * approach.max(0.0);
+            set_dist(c, normal, (c.dist + slop).min(0.0) - bounce / erp_inv_dt);
         }
-        if let Some(erp_inv_dt) = self.chipmunk {
-            let normal = *m.normal;
-            let e = *m.restitution;
-            m.solver_contacts.retain(|c| c.dist <= 0.0);
-            for c in m.solver_contacts.iter_mut() {
-                let approach = -(vel(b2, c.anchor2) - vel(b1, c.anchor1)).dot(normal);
-                let bounce = e * approach.max(0.0);
-                set_dist(c, normal, (c.dist + self.slop).min(0.0) - bounce / erp_inv_dt);
-            }
-            // The bounce is in the iterations now; rapier's own end-of-step bounce would double it.
-            *m.restitution = 0.0;
-        } else if self.slop != 0.0 {
-            for c in m.solver_contacts.iter_mut() {
-                let d = c.dist + self.slop;
-                set_dist(c, normal_of(m.normal), d);
-            }
-        }
+        // The bounce is in the iterations now; rapier's end-of-step bounce would double it.
+        *m.restitution = 0.0;
     }
-}
-
-fn normal_of(n: &Vector) -> Vector {
-    *n
 }
 
 /// Changes a solver contact's separation without moving its lever arms: rapier bakes a new
@@ -296,22 +240,20 @@ impl World {
     /// Builds the world of `level` with `placed` added as the dynamic compound "PLACED".
     /// `noise` perturbs every collision (the model's noisy simulation); `None` is the game.
     pub fn new(level: &Level, placed: Option<&PlacedTool>, cfg: &PhysicsConfig, noise: Option<NoiseRng>) -> World {
+        let softness = SpringCoefficients::new(cfg.contact_frequency, cfg.contact_damping);
         let mut params = IntegrationParameters::default();
         params.dt = cfg.dt as f32;
         params.length_unit = cfg.length_unit;
         params.num_solver_iterations = cfg.solver_iterations;
         params.num_internal_pgs_iterations = cfg.pgs_iterations;
         params.num_internal_stabilization_iterations = cfg.stabilization_iterations;
-        params.contact_softness = SpringCoefficients::new(cfg.contact_frequency, cfg.contact_damping);
-        params.static_contact_softness =
-            SpringCoefficients::new(cfg.static_contact_frequency, cfg.static_contact_damping);
+        params.contact_softness = softness;
+        params.static_contact_softness = softness;
         params.warmstart_coefficient = cfg.warmstart_coefficient;
-        params.normalized_allowed_linear_error = cfg.normalized_allowed_linear_error;
         params.normalized_prediction_distance = cfg.normalized_prediction_distance;
         params.normalized_max_corrective_velocity = cfg.normalized_max_corrective_velocity;
-        params.contact_clustering = cfg.contact_clustering;
         params.contact_recycling = cfg.contact_recycling;
-        params.friction_in_bias_pass = cfg.friction_in_bias_pass;
+        params.max_ccd_substeps = cfg.ccd_substeps;
 
         let mut w = World {
             gravity: Vector::new(0.0, -(level.gravity as f32)),
@@ -328,13 +270,7 @@ impl World {
             ccd: CCDSolver::new(),
             hooks: Hooks {
                 noise: noise.map(CollisionNoise::new),
-                slop: cfg.contact_slop,
-                bounce_friction: cfg.bounce_friction,
-                restitution_scale: cfg.restitution_scale,
-                speculative: cfg.speculative_contacts,
-                chipmunk: cfg.chipmunk_contacts.then(|| {
-                    SpringCoefficients::new(cfg.contact_frequency, cfg.contact_damping).erp_inv_dt(cfg.dt as f32)
-                }),
+                chipmunk: cfg.chipmunk_contacts.then(|| (cfg.contact_slop, softness.erp_inv_dt(cfg.dt as f32))),
             },
             bodies: Vec::new(),
             dynamic: Vec::new(),
@@ -404,16 +340,12 @@ impl World {
             });
             return;
         }
-        let is_ball = matches!(o.shape, ObjectShape::Ball { .. });
-        let mut rb = RigidBodyBuilder::dynamic()
+        let rb = RigidBodyBuilder::dynamic()
             .translation(v32(pos))
             .linvel(v32(o.velocity - gravity_step))
             .additional_mass_properties(MassProperties::new(Vector::ZERO, mass.mass as f32, mass.moment as f32))
-            .can_sleep(cfg.sleep)
-            .ccd_enabled(cfg.ccd_balls && is_ball)
+            .can_sleep(false)
             .build();
-        rb.activation_mut().normalized_linear_threshold = cfg.sleep_linear_threshold;
-        rb.activation_mut().time_until_sleep = cfg.sleep_time;
         let handle = self.rigid_bodies.insert(rb);
         for s in &pieces {
             if let Some(c) = solid(s, pos) {
@@ -472,14 +404,6 @@ impl World {
             }
             b.angle = prev + d;
         }
-    }
-
-    /// Are all dynamic bodies asleep? Then nothing in the world can move again.
-    pub fn all_asleep(&self) -> bool {
-        self.dynamic.iter().all(|&i| match self.bodies[i].handle {
-            Some(h) => self.rigid_bodies[h].is_sleeping(),
-            None => true,
-        })
     }
 
     /// Every contact point the solver used in the last step, for diagnosing the physics:

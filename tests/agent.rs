@@ -4,7 +4,7 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vtools::agent::eval::{self, EvalSpec, Shard};
-use vtools::agent::policy::Policy;
+use vtools::agent::policy::{Policy, StepRule};
 use vtools::agent::prior::{Prior, PriorY, Proposer};
 use vtools::agent::{Agent, AgentConfig, AgentEvent, Model};
 use vtools::{catalog, PhysicsConfig, PlacementChecker};
@@ -96,13 +96,13 @@ fn policy_gradient_matches_finite_differences() {
     // The update is that gradient: theta += lr r grad (no safeguard active for a near action).
     let g = p.grad_log_prob(1, 240.0, 210.0);
     let before = p.theta.clone();
-    p.update(1, 240.0, 210.0, 0.8, 0.01, 0.5, false);
+    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr: 0.01, max_step: 0.5, natural: false });
     for i in 0..theta.len() {
         assert!((p.theta[i] - (before[i] + 0.01 * 0.8 * g[i])).abs() < 1e-12, "param {i}");
     }
     // A rewarded action raises its own probability.
     let lp = p.log_prob(1, 240.0, 210.0);
-    p.update(1, 240.0, 210.0, 1.0, 0.2, 0.5, true);
+    p.update(1, 240.0, 210.0, 1.0, &StepRule { lr: 0.2, max_step: 0.5, natural: true });
     assert!(p.log_prob(1, 240.0, 210.0) > lp);
 }
 

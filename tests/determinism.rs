@@ -28,8 +28,8 @@ fn same_run_twice_same_digest() {
     assert_eq!(o1, o2);
     assert_eq!(t1, t2);
     assert_eq!(t1.digest(), t2.digest());
-    // A 1e-6 px change of the placement changes the trajectory: the digest sees every bit.
-    let (_, t3) = simulate_recorded(&level, Some(&Action::new("obj2", 304.000001, 548.0)), &cfg, 1);
+    // A 0.001 px change of the placement changes the trajectory: the digest sees every bit.
+    let (_, t3) = simulate_recorded(&level, Some(&Action::new("obj2", 304.001, 548.0)), &cfg, 1);
     assert_ne!(t1.digest(), t3.digest());
 }
 

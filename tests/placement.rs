@@ -27,11 +27,11 @@ fn placement_table() {
         ("Basic", "obj3", f64::NAN, 400.0, NotFinite),
         ("Basic", "obj3", 450.0, f64::INFINITY, NotFinite),
         ("Basic", "obj9", 450.0, 400.0, UnknownTool),
-        ("Basic", "obj2", 100.0, 215.0, Overlap("object", "Ball")),
-        ("Basic", "obj3", 150.0, 195.0, Overlap("object", "Table")),
+        ("Basic", "obj2", 100.0, 235.0, Overlap("object", "Ball")),
+        ("Basic", "obj3", 200.0, 195.0, Overlap("object", "Table")),
         // The bar's underside exactly on the table top: touching counts as overlap.
-        ("Basic", "obj3", 150.0, 205.0, Overlap("object", "Table")),
-        ("Basic", "obj3", 150.0, 205.5, Valid),
+        ("Basic", "obj3", 200.0, 205.0, Overlap("object", "Table")),
+        ("Basic", "obj3", 200.0, 205.5, Valid),
         // The scene's walls are objects too.
         ("Basic", "obj3", 30.0, 500.0, Overlap("object", "_LeftWall")),
         // Gap's goal container: its interior forbids placement even away from its walls.
@@ -58,7 +58,7 @@ fn placement_table() {
 #[test]
 fn invalid_placement_is_an_outcome_with_a_reason() {
     let lv = catalog::load("Basic").unwrap();
-    let o = simulate(&lv, Some(&Action::new("obj2", 100.0, 215.0)), &PhysicsConfig::default());
+    let o = simulate(&lv, Some(&Action::new("obj2", 100.0, 235.0)), &PhysicsConfig::default());
     match o.status {
         Status::Invalid { reason } => assert!(reason.contains("overlaps object 'Ball'"), "{reason}"),
         other => panic!("expected Invalid, got {other:?}"),

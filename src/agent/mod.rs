@@ -34,7 +34,7 @@ use crate::placement::PlacementChecker;
 use crate::simulate::Action;
 use crate::world::PhysicsConfig;
 use models::Sampler;
-use policy::Policy;
+use policy::{Policy, StepRule};
 use prior::{Prior, PriorY, Proposer};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -107,6 +107,10 @@ pub struct AgentConfig {
     pub sd_elasticity: f64,
     /// Placements before giving up.
     pub max_attempts: usize,
+    /// Reward clamping: the normaliser d_min(no action) is at least `reward_min_base` px, and
+    /// rewards below `reward_floor` are raised to it.
+    pub reward_min_base: f64,
+    pub reward_floor: f64,
 }
 
 impl Default for AgentConfig {
@@ -118,7 +122,7 @@ impl Default for AgentConfig {
             epsilon: 0.2,
             learning_rate: 0.5,
             max_step: 0.5,
-            natural_gradient: true,
+            natural_gradient: false,
             n_init_per_tool: 3,
             prior_x_margin: 20.0,
             prior_y: PriorY::AboveBelow,
@@ -131,6 +135,8 @@ impl Default for AgentConfig {
             sd_direction: 0.1,
             sd_elasticity: 0.1,
             max_attempts: 11,
+            reward_min_base: 1.0,
+            reward_floor: -1.0,
         }
     }
 }
@@ -167,9 +173,15 @@ impl AgentConfig {
             self.policy_mean[1],
             self.sd_direction,
             self.sd_elasticity,
+            self.reward_floor,
+            self.reward_min_base,
         ];
-        if finite.iter().any(|v| !v.is_finite()) || self.learning_rate < 0.0 || self.prior_y_sd <= 0.0 {
-            return bad("parameters must be finite, learning_rate >= 0 and prior_y_sd > 0");
+        if finite.iter().any(|v| !v.is_finite())
+            || self.learning_rate < 0.0
+            || self.prior_y_sd <= 0.0
+            || self.reward_min_base <= 0.0
+        {
+            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0 and reward_min_base > 0");
         }
         Ok(())
     }
@@ -507,7 +519,7 @@ impl Agent {
             };
             self.sims += 1;
             match reward::measure(&self.checker, &self.level, Some(&action), &self.physics, Some(noise), true) {
-                Ok(m) => total += reward::reward(&m, self.baseline),
+                Ok(m) => total += reward::reward(&m, self.baseline, self.clamp()),
                 // Callers only score valid placements; an invalid one is worth nothing.
                 Err(_) => return 0.0,
             }
@@ -515,9 +527,18 @@ impl Agent {
         total / self.cfg.n_sims as f64
     }
 
+    fn clamp(&self) -> reward::Clamp {
+        reward::Clamp { min_base: self.cfg.reward_min_base, floor: self.cfg.reward_floor }
+    }
+
     fn learn(&mut self, k: usize, x: f64, y: f64, r: f64) {
         if self.model.updates() {
-            self.policy.update(k, x, y, r, self.cfg.learning_rate, self.cfg.max_step, self.cfg.natural_gradient);
+            let rule = StepRule {
+                lr: self.cfg.learning_rate,
+                max_step: self.cfg.max_step,
+                natural: self.cfg.natural_gradient,
+            };
+            self.policy.update(k, x, y, r, &rule);
             if r > 0.0 {
                 self.informed = true;
             }
@@ -572,7 +593,7 @@ impl Agent {
         let action = Action::new(tool.clone(), c.x, c.y);
         let m = reward::measure(&self.checker, &self.level, Some(&action), &self.physics, None, false)
             .expect("the agent only acts on checked placements");
-        let reward = reward::reward(&m, self.baseline);
+        let reward = reward::reward(&m, self.baseline, self.clamp());
         self.attempts.push(Attempt { tool: tool.clone(), x: c.x, y: c.y, solved: m.solved });
         self.since_action = 0;
         // An action tried in the world is no longer a candidate (the world is deterministic).

@@ -22,6 +22,17 @@ pub const PER_TOOL: usize = 5;
 
 const LN_2PI: f64 = 1.8378770664093453;
 
+/// How a REINFORCE step is taken (see [`Policy::update`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRule {
+    /// Learning rate.
+    pub lr: f64,
+    /// Largest change of a log-sd in one step.
+    pub max_step: f64,
+    /// Precondition the Gaussian part by the inverse Fisher information.
+    pub natural: bool,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Policy {
     /// `PER_TOOL` parameters per tool, tool-major.
@@ -133,7 +144,8 @@ impl Policy {
     /// Fisher information (sd^2 for a mean, 1/2 for a log-sd; natural policy gradient,
     /// Kakade 2001), which makes the step independent of the current sd: a reward of 1 with
     /// lr 0.5 moves the mean half-way to the action.
-    pub fn update(&mut self, tool: usize, x: f64, y: f64, r: f64, lr: f64, max_step: f64, natural: bool) {
+    pub fn update(&mut self, tool: usize, x: f64, y: f64, r: f64, rule: &StepRule) {
+        let StepRule { lr, max_step, natural } = *rule;
         if r == 0.0 || lr == 0.0 {
             return;
         }

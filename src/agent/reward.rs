@@ -27,13 +27,6 @@ pub struct RunMeasure {
     pub solved: bool,
 }
 
-/// Rewards below this are clamped: an action that drives the goal object far away is no
-/// worse, for learning, than one that does nothing twice over.
-pub const REWARD_FLOOR: f64 = -1.0;
-
-/// Smallest normaliser (px), so a no-action run that grazes the goal cannot divide by 0.
-const MIN_BASE: f64 = 1.0;
-
 /// Which bodies of one world the distance is measured between.
 struct Probe {
     goal: usize,
@@ -110,8 +103,18 @@ pub fn measure(
     Ok(RunMeasure { d_min, d_start, solved: sim.outcome().status.is_solved() })
 }
 
+/// How rewards are clamped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Clamp {
+    /// Smallest normaliser (px), so a no-action run that grazes the goal cannot divide by 0.
+    pub min_base: f64,
+    /// Rewards below this are raised to it: an action that drives the goal object far away
+    /// is no worse, for learning, than this.
+    pub floor: f64,
+}
+
 /// The reward of one run given the no-action d_min (`None`: use the run's own start).
-pub fn reward(m: &RunMeasure, baseline: Option<f64>) -> f64 {
+pub fn reward(m: &RunMeasure, baseline: Option<f64>, clamp: Clamp) -> f64 {
     if m.solved || m.d_min <= 0.0 {
         return 1.0;
     }
@@ -119,5 +122,5 @@ pub fn reward(m: &RunMeasure, baseline: Option<f64>) -> f64 {
     if !base.is_finite() || !m.d_min.is_finite() {
         return 0.0;
     }
-    (1.0 - m.d_min / base.max(MIN_BASE)).clamp(REWARD_FLOOR, 1.0)
+    (1.0 - m.d_min / base.max(clamp.min_base)).clamp(clamp.floor.min(1.0), 1.0)
 }
