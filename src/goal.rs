@@ -189,6 +189,17 @@ impl GoalTracker {
         self.entry_time().is_some_and(|tin| (self.duration - (time - tin)).max(0.0) == 0.0)
     }
 
+    /// Can the condition still be won by level time `last` (the final tick)? It cannot once
+    /// too little time is left to hold for the duration: an entry from the next tick on, or the
+    /// current one if the timer runs, would need more ticks than remain.
+    pub fn can_still_win(&self, now: f64, tick: f64, last: f64) -> bool {
+        if !self.live {
+            return false;
+        }
+        let earliest = self.entry_time().unwrap_or(now + tick);
+        (self.duration - (last - earliest)).max(0.0) == 0.0
+    }
+
     /// Is the timer running (the condition holds now)?
     pub fn is_running(&self) -> bool {
         self.entry_time().is_some()

@@ -102,6 +102,8 @@ pub struct Simulation {
     time: f64,
     /// runGW's own clock for the horizon, accumulated separately as there.
     clock: f64,
+    /// The level time of the last tick before the horizon.
+    last_time: f64,
     ticks: u32,
     steps: u32,
     finished: Option<Status>,
@@ -116,12 +118,17 @@ impl Simulation {
     pub fn new(level: &Level, placed: Option<&PlacedTool>, cfg: &PhysicsConfig, noise: Option<NoiseRng>) -> Simulation {
         let world = World::new(level, placed, cfg, noise);
         let goal = GoalTracker::new(level, &world, cfg.touch_distance);
+        let mut last_time = 0.0;
+        while last_time < cfg.horizon_s {
+            last_time += cfg.tick_s;
+        }
         Simulation {
             world,
             goal,
             cfg: cfg.clone(),
             time: 0.0,
             clock: 0.0,
+            last_time,
             ticks: 0,
             steps: 0,
             finished: None,
@@ -161,8 +168,12 @@ impl Simulation {
         self.ticks += 1;
         if self.goal.is_won(self.time) {
             self.finished = Some(Status::Solved);
-        } else if self.clock >= self.cfg.horizon_s || (self.frozen && !self.goal.is_running()) {
-            // At rest with the goal not holding: nothing can change any more.
+        } else if self.clock >= self.cfg.horizon_s
+            || (self.frozen && !self.goal.is_running())
+            || !self.goal.can_still_win(self.time, self.cfg.tick_s, self.last_time)
+        {
+            // The horizon, or at rest with the goal not holding, or too late to hold the goal
+            // for its duration before the horizon: the outcome cannot change any more.
             self.finished = Some(Status::NotSolved);
         }
         match &self.finished {

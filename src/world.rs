@@ -49,8 +49,11 @@ pub struct PhysicsConfig {
     /// only overlapping ones are solved.
     pub normalized_prediction_distance: f32,
     pub normalized_max_corrective_velocity: f32,
-    /// Must stay false with `chipmunk_contacts`: a recycled contact skips the hook.
+    /// Reuse a pair's contacts while it moved less than `normalized_contact_recycle_distance`
+    /// (in `length_unit`s) since its last full update. A recycled contact skips the hook, so
+    /// it keeps the slop it got and no new bounce: fine for resting contacts.
     pub contact_recycling: bool,
+    pub normalized_contact_recycle_distance: f32,
     /// Solid polygons are shrunk by this many px. Boxes that touch exactly side by side
     /// otherwise get spurious deep contacts in rapier and stacks blow apart at once.
     pub polygon_inset: f64,
@@ -99,6 +102,7 @@ impl Default for PhysicsConfig {
             normalized_prediction_distance: 0.002,
             normalized_max_corrective_velocity: 3.0,
             contact_recycling: false,
+            normalized_contact_recycle_distance: 0.05,
             polygon_inset: 0.01,
             ccd_substeps: 0,
             chipmunk_contacts: true,
@@ -253,6 +257,7 @@ impl World {
         params.normalized_prediction_distance = cfg.normalized_prediction_distance;
         params.normalized_max_corrective_velocity = cfg.normalized_max_corrective_velocity;
         params.contact_recycling = cfg.contact_recycling;
+        params.normalized_contact_recycle_distance = cfg.normalized_contact_recycle_distance;
         params.max_ccd_substeps = cfg.ccd_substeps;
 
         let mut w = World {

@@ -244,3 +244,145 @@ fn native_events_match_fixture() {
     assert!(want.starts_with(&format!("{header}\n")), "the fixture was made with another configuration");
     assert_eq!(text, want, "events differ from the fixture (physics changed? see the comment above)");
 }
+
+#[test]
+fn reward_normaliser_is_the_point_distance_to_the_container_opening() {
+    // Basic without a tool: the ball rests on the table at its start, (100, 215); the
+    // container's opening runs from (330, 100) to (375, 100). The authors' distance is from
+    // the ball's centre to that segment, not from its shape to the container's region.
+    let a = Agent::new(catalog::load("Basic").unwrap(), Model::Ssup, small(), 1).unwrap();
+    let want = (230.0f64 * 230.0 + 115.0 * 115.0).sqrt();
+    let got = a.baseline().unwrap();
+    assert!((got - want).abs() < 0.5, "baseline {got}, expected about {want}");
+}
+
+/// Events of a run with paths recorded, and the same run without.
+fn recorded_and_plain(level: &str, seed: u64) -> (AgentConfig, Vec<AgentEvent>, Vec<AgentEvent>) {
+    let cfg = AgentConfig { record_paths: true, ..small() };
+    let with = events(level, Model::Ssup, &cfg, seed);
+    let without = events(level, Model::Ssup, &small(), seed);
+    (cfg, with, without)
+}
+
+#[test]
+fn recorded_paths_are_the_imagined_goal_object_positions() {
+    use vtools::agent::reward::{point_goal_distance, reward, Clamp, RunMeasure};
+    let level = catalog::load("Basic").unwrap();
+    let (cfg, with, without) = recorded_and_plain("Basic", 4);
+    let base = Agent::new(level.clone(), Model::Ssup, cfg.clone(), 4).unwrap().baseline().unwrap();
+    let opening: Vec<vtools::geom::Vec2> = level.object("Goal").unwrap().region().unwrap().to_vec();
+    let clamp = Clamp { min_base: cfg.reward_min_base, floor: cfg.reward_floor };
+    let mut scored = 0;
+    assert_eq!(with.len(), without.len(), "recording does not change the run");
+    for (e, plain) in with.iter().zip(&without) {
+        let (paths, r) = match e {
+            AgentEvent::PriorSample { paths, reward, .. }
+            | AgentEvent::Proposal { paths, reward, .. }
+            | AgentEvent::Simulated { paths, reward, .. } => (paths, *reward),
+            _ => {
+                assert_eq!(e, plain);
+                continue;
+            }
+        };
+        scored += 1;
+        // Without recording: the same event, and no "paths" key in its JSON.
+        let plain_json: serde_json::Value = serde_json::to_value(plain).unwrap();
+        assert!(plain_json.get("paths").is_none(), "{plain_json}");
+        let mut stripped: serde_json::Value = serde_json::to_value(e).unwrap();
+        stripped.as_object_mut().unwrap().remove("paths");
+        assert_eq!(stripped, plain_json);
+        // One path per noisy simulation (Basic has one goal object), starting where the ball
+        // starts, one point per 0.1 s tick, at most the 20 s horizon.
+        assert_eq!(paths.len(), cfg.n_sims);
+        let mut total = 0.0;
+        for p in paths {
+            assert_eq!(p[0], [100.0, 215.0]);
+            assert!(p.len() >= 2 && p.len() <= 201, "{} points", p.len());
+            // Steps of a falling ball: well under 100 px per tick.
+            assert!(p.windows(2).all(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]) < 100.0));
+            let d_min = p
+                .iter()
+                .map(|q| point_goal_distance(&opening, vtools::geom::Vec2::new(q[0], q[1]), true))
+                .fold(f64::INFINITY, f64::min);
+            let m = RunMeasure { d_min, d_start: d_min, solved: false, paths: vec![] };
+            total += reward(&m, Some(base), clamp);
+        }
+        // The event's reward is the mean reward of those paths.
+        assert!((total / cfg.n_sims as f64 - r).abs() < 1e-9, "reward {r} vs {}", total / cfg.n_sims as f64);
+    }
+    assert!(scored >= 4);
+}
+
+#[test]
+fn events_policy_state_and_config_are_plain_json() {
+    let level = catalog::load("Catapult").unwrap();
+    let cfg = AgentConfig { record_paths: true, ..small() };
+    let mut a = Agent::new(level.clone(), Model::Ssup, cfg.clone(), 2).unwrap();
+    let start = a.policy_state();
+    assert_eq!(start.tools.len(), 3);
+    for (t, name) in start.tools.iter().zip(level.tool_names()) {
+        assert_eq!(t.tool, name);
+        assert!((t.weight - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!((t.mean, t.sd), (cfg.policy_mean, [cfg.policy_sd, cfg.policy_sd]));
+    }
+    loop {
+        let e = a.step();
+        let v: serde_json::Value = serde_json::from_str(&serde_json::to_string(&e).unwrap()).unwrap();
+        assert!(v["event"].is_string());
+        if let Some(p) = v.get("paths") {
+            // Catapult's goal object is one ball: one path of [x, y] pairs per simulation.
+            let p = p.as_array().unwrap();
+            assert_eq!(p.len(), cfg.n_sims);
+            assert!(p.iter().all(|path| path.as_array().unwrap().iter().all(|q| q.as_array().unwrap().len() == 2)));
+        }
+        assert_eq!(serde_json::from_value::<AgentEvent>(v).unwrap(), e);
+        if e.is_terminal() {
+            break;
+        }
+    }
+    // The policy state after learning: what the policy says, weights summing to 1.
+    let s = a.policy_state();
+    let v = serde_json::to_value(&s).unwrap();
+    let tools = v["tools"].as_array().unwrap();
+    assert_eq!(tools.len(), 3);
+    let w: f64 = tools.iter().map(|t| t["weight"].as_f64().unwrap()).sum();
+    assert!((w - 1.0).abs() < 1e-12);
+    for (k, t) in tools.iter().enumerate() {
+        assert_eq!(t["tool"], level.tools[k].name.as_str());
+        assert_eq!(t["mean"][0].as_f64().unwrap(), a.policy().mean(k)[0]);
+        assert_eq!(t["sd"][1].as_f64().unwrap(), a.policy().sd(k)[1]);
+    }
+    assert_ne!(s, start, "ssup learnt something on Catapult");
+    // The config round-trips through plain JSON, imagination overrides included.
+    let mut c = AgentConfig::default();
+    c.imagination.rest_speed = Some(3.0);
+    c.record_paths = true;
+    let text = serde_json::to_string(&c).unwrap();
+    assert_eq!(AgentConfig::from_json(&text).unwrap(), c);
+    assert!(AgentConfig::from_json(r#"{"imagination": {"rest_sped": 1}}"#).is_err());
+    assert!(AgentConfig::from_json(r#"{"imagination": {"horizon_s": 0}}"#).is_err());
+}
+
+#[test]
+fn real_attempts_use_the_game_physics_whatever_the_imagination() {
+    // A crude mental simulator (2 s horizon, eager rest exit, 2 solver iterations) changes
+    // what is imagined, never what happens when the model acts.
+    let mut cfg = small();
+    cfg.imagination.horizon_s = Some(2.0);
+    cfg.imagination.rest_speed = Some(20.0);
+    cfg.imagination.rest_ticks = Some(1);
+    cfg.imagination.pgs_iterations = Some(2);
+    let level = catalog::load("Basic").unwrap();
+    let crude = events("Basic", Model::Ssup, &cfg, 5);
+    assert_ne!(crude, events("Basic", Model::Ssup, &small(), 5), "the imagination matters");
+    let mut acted = 0;
+    for e in &crude {
+        if let AgentEvent::Action { tool, x, y, solved, .. } = e {
+            let o =
+                vtools::simulate(&level, Some(&vtools::Action::new(tool.clone(), *x, *y)), &PhysicsConfig::default());
+            assert_eq!(o.status.is_solved(), *solved, "{tool} at ({x}, {y})");
+            acted += 1;
+        }
+    }
+    assert!(acted >= 1);
+}
