@@ -5,5 +5,5 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh build
 bash scripts/build-web.sh
 port="${PORT:-8080}"
-echo "Serving the game at http://127.0.0.1:${port}/  (Ctrl-C stops)"
+echo "Serving the game at http://127.0.0.1:${port}/  (watch the model: http://127.0.0.1:${port}/?watch=1; Ctrl-C stops)"
 exec node www-tests/server.mjs web "$port"

@@ -2,7 +2,7 @@
 //! serde-wasm-bindgen. Each function converts its arguments, calls the core once, and
 //! converts the result back; errors become `JsError`, never a panic.
 
-use crate::{catalog, scene, simulate};
+use crate::{agent, catalog, level, scene, simulate};
 use wasm_bindgen::prelude::*;
 
 #[wasm_bindgen(start)]
@@ -107,6 +107,83 @@ impl Game {
 
     pub fn reset(&mut self) {
         self.inner.reset()
+    }
+}
+
+/// The models in the CLI's order: `[{name, simulates, updates}]` (`ssup` and its ablations).
+#[wasm_bindgen(js_name = agentModels)]
+pub fn agent_models() -> Result<JsValue, JsError> {
+    let all: Vec<_> = agent::Model::ALL
+        .iter()
+        .map(|m| serde_json::json!({ "name": m.as_str(), "simulates": m.simulates(), "updates": m.updates() }))
+        .collect();
+    to_js(&all)
+}
+
+/// `AgentConfig::default()` as an object (every field, so the page can show and edit it).
+#[wasm_bindgen(js_name = agentDefaults)]
+pub fn agent_defaults() -> Result<JsValue, JsError> {
+    to_js(&agent::AgentConfig::default())
+}
+
+/// One run of the model (see `agent::Agent`), stepped by the caller; JS frees it with `free()`.
+#[wasm_bindgen]
+pub struct AgentHandle {
+    inner: agent::Agent,
+}
+
+/// The parts every constructor shares: model name and config text (any subset of the fields
+/// of `AgentConfig`, unknown fields refused), then the core's constructor.
+fn new_agent(lv: level::Level, model: &str, config_json: &str, seed: u64) -> Result<AgentHandle, JsError> {
+    let model: agent::Model = model.parse().map_err(err)?;
+    let cfg = agent::AgentConfig::from_json(config_json).map_err(err)?;
+    Ok(AgentHandle { inner: agent::Agent::new(lv, model, cfg, seed).map_err(err)? })
+}
+
+#[wasm_bindgen]
+impl AgentHandle {
+    /// A run on a built-in level; `seed` is a u64 (a BigInt in JS), as `vtools agent --seed`.
+    #[wasm_bindgen(constructor)]
+    pub fn new(level: &str, model: &str, config_json: &str, seed: u64) -> Result<AgentHandle, JsError> {
+        new_agent(catalog::load(level).map_err(err)?, model, config_json, seed)
+    }
+
+    /// A run on a level file's text (the authors' schema); `file` names it in error messages.
+    #[wasm_bindgen(js_name = fromJson)]
+    pub fn from_json(
+        file: &str,
+        json: &str,
+        model: &str,
+        config_json: &str,
+        seed: u64,
+    ) -> Result<AgentHandle, JsError> {
+        new_agent(level::Level::from_json(file, json).map_err(err)?, model, config_json, seed)
+    }
+
+    /// One unit of work; the event as the JSON text `vtools agent` prints for it (the same
+    /// serializer, so the page's log is byte-identical to the native one).
+    pub fn step(&mut self) -> Result<String, JsError> {
+        serde_json::to_string(&self.inner.step()).map_err(err)
+    }
+
+    /// The policy now: `{tools: [{tool, weight, mean: [x, y], sd: [sx, sy]}]}` (px).
+    pub fn policy(&self) -> Result<JsValue, JsError> {
+        to_js(&self.inner.policy_state())
+    }
+
+    /// The full configuration in use (defaults filled in).
+    pub fn config(&self) -> Result<JsValue, JsError> {
+        to_js(self.inner.config())
+    }
+
+    /// Internal simulations so far.
+    pub fn sims(&self) -> f64 {
+        self.inner.sims() as f64
+    }
+
+    #[wasm_bindgen(js_name = isDone)]
+    pub fn is_done(&self) -> bool {
+        self.inner.is_done()
     }
 }
 

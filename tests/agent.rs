@@ -335,7 +335,11 @@ fn events_policy_state_and_config_are_plain_json() {
             assert_eq!(p.len(), cfg.n_sims);
             assert!(p.iter().all(|path| path.as_array().unwrap().iter().all(|q| q.as_array().unwrap().len() == 2)));
         }
-        assert_eq!(serde_json::from_value::<AgentEvent>(v).unwrap(), e);
+        // Reads back into the same event (compared as JSON values: serde_json's default float
+        // parsing may differ from the printed value in the last bit).
+        let back = serde_json::from_value::<AgentEvent>(v.clone()).unwrap();
+        assert_eq!(std::mem::discriminant(&back), std::mem::discriminant(&e));
+        assert_eq!(serde_json::to_value(&back).unwrap(), v);
         if e.is_terminal() {
             break;
         }

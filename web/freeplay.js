@@ -65,6 +65,7 @@ export class FreePlay {
     this.player.load({ file, json: text });
     this.ui.chooser.value = '';
     this.event('level_start', { text: url });
+    this.onOpen?.({ file, json: text });
     this.onLayout?.();
   }
 
@@ -78,6 +79,7 @@ export class FreePlay {
     this.ui.game.hidden = false;
     this.player.load(id);
     this.event('level_start');
+    this.onOpen?.(id);
     this.onLayout?.();
   }
 

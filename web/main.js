@@ -1,4 +1,5 @@
-// Boot: load the wasm module, then start free play or the experiment (?experiment=1). The
+// Boot: load the wasm module, then start free play, the experiment (?experiment=1) or free play
+// beside the model (?watch=1: the model alone, ?watch=split: a person and the model). The
 // page's readiness and crashes are shown on #status[data-state="loading"|"ready"|"error"],
 // which the browser tests wait on.
 
@@ -114,6 +115,8 @@ async function boot() {
     canvas: $('scene'), stage: $('stage'), banner: $('banner'), tip: $('tip'), tools: $('tools'),
     reset: $('reset-btn'), attempts: $('attempt-count'), goalText: $('goal-text'), hint: $('hint'),
   };
+  let watch = null;
+  const relayout = () => (watch ? watch.layout() : layout(player));
   const player = new LevelPlayer(wasm, ui, {
     onFatal: fatal,
     fixedScale: scale > 0 ? scale : null,
@@ -134,30 +137,46 @@ async function boot() {
   } else {
     shell.dataLinks.parentElement.hidden = false;
     controller = new FreePlay({ player, ui: shell, levels, params: p });
-    controller.onLayout = () => layout(player);
+    if (p.get('watch')) {
+      const { Watch } = await import('./watch.js');
+      watch = new Watch({ wasm, human: player, params: p, speed: speed > 0 ? speed : 1, onFatal: fatal });
+    }
+    const modeLink = $('mode-link');
+    modeLink.hidden = false;
+    controller.onOpen = (spec) => {
+      // The other mode on the same level (a level file's URL is kept as it is).
+      const url = new URL(location.href);
+      if (watch) url.searchParams.delete('watch'); else url.searchParams.set('watch', '1');
+      modeLink.href = url.search || '?';
+      modeLink.textContent = watch ? 'Play' : 'Watch the model';
+      watch?.setLevel(spec);
+    };
+    controller.onLayout = relayout;
     await controller.start(p.get('level'), p.get('levelUrl'));
+    if (watch) await watch.ready();
   }
-  window.addEventListener('resize', () => layout(player));
+  window.addEventListener('resize', relayout);
   // A change of devicePixelRatio (zoom, moving to another screen) re-renders at the new density.
   const watchDpr = () => {
     const mq = matchMedia(`(resolution: ${window.devicePixelRatio}dppx)`);
     mq.addEventListener('change', () => {
-      layout(player);
+      relayout();
       watchDpr();
     }, { once: true });
   };
   watchDpr();
-  layout(player);
+  relayout();
   // A seam for tests and debugging: the data logged so far and the frame timings.
   window.vtools = {
     rows: () => structuredClone(controller.doc().rows),
     events: () => structuredClone(controller.doc().events),
     stats: () => structuredClone(player.stats),
     player,
+    watch: watch?.seam(),
   };
   if (statusEl.dataset.state === 'error') return;
   performance.mark('vtools-ready');
-  setStatus('ready', `Ready (${Math.round(performance.now() - t0)} ms)`);
+  setStatus('ready', `Ready (${Math.round(performance.now() - t0)} ms${watch ? `; model loaded in ${Math.round(watch.info.loadMs)} ms` : ''})`);
 }
 
 boot().catch(fatal);

@@ -29,7 +29,9 @@ export class LevelPlayer {
   /**
    * @param {object} wasm  the module: { Game }
    * @param {object} el    elements: canvas, stage, banner, tip, tools, reset, attempts, goalText
-   * @param {object} opts  speed, autoResetMs, lockOnSolve, onEvent(type, detail), onFatal(err)
+   * @param {object} opts  speed, autoResetMs, lockOnSolve, onEvent(type, detail), onFatal(err),
+   *   interactive (false: no pointer or keys, for the model's side of watch.js; `el.reset` may
+   *   then be null), toolColors (palette tile colours by tool index; default the game's blue)
    */
   constructor(wasm, el, opts = {}) {
     this.wasm = wasm;
@@ -40,6 +42,8 @@ export class LevelPlayer {
     this.onEvent = opts.onEvent ?? (() => {});
     this.onFatal = opts.onFatal ?? ((e) => { throw e; });
     this.fixedScale = opts.fixedScale ?? null;
+    this.toolColors = opts.toolColors ?? null;
+    this.interactive = opts.interactive !== false;
     this.view = new SceneView(el.canvas);
     this.game = null;
     this.scene = null;
@@ -52,14 +56,16 @@ export class LevelPlayer {
     this.raf = 0;
     this.lastNow = null;
     this.resetTimer = 0;
-    this.input = new PointerInput(el.canvas, () => this.scene ?? { width: 600, height: 600 }, {
-      move: (x, y) => this.hover(x, y),
-      leave: () => this.unhover(),
-      place: (x, y) => this.place(x, y),
-    });
-    el.reset.addEventListener('click', () => this.reset('button'));
     this.keyHandler = (e) => this.key(e);
-    window.addEventListener('keydown', this.keyHandler);
+    if (this.interactive) {
+      this.input = new PointerInput(el.canvas, () => this.scene ?? { width: 600, height: 600 }, {
+        move: (x, y) => this.hover(x, y),
+        leave: () => this.unhover(),
+        place: (x, y) => this.place(x, y),
+      });
+      el.reset.addEventListener('click', () => this.reset('button'));
+      window.addEventListener('keydown', this.keyHandler);
+    }
     this.frameFn = (now) => this.frame(now);
   }
 
@@ -123,7 +129,7 @@ export class LevelPlayer {
 
   dispose() {
     this.unload();
-    this.input.dispose();
+    this.input?.dispose();
     window.removeEventListener('keydown', this.keyHandler);
   }
 
@@ -148,7 +154,7 @@ export class LevelPlayer {
       size = Math.min(b.width, (b.height - gap - tileChrome) / (1 + tileFrac));
     }
     size = Math.max(120, Math.floor(size));
-    this.el.stage.closest('#game')?.classList.toggle('narrow', !wide);
+    this.el.stage.closest('#game, .watch-game')?.classList.toggle('narrow', !wide);
     this.view.resize(size);
     this.tileCss = Math.floor((size * tileWorld) / this.scene.width);
     this.tileWorld = tileWorld;
@@ -173,7 +179,8 @@ export class LevelPlayer {
       b.title = `Tool ${i + 1} (key ${i + 1})`;
       const c = document.createElement('canvas');
       b.append(c);
-      b.addEventListener('click', () => this.selectTool(this.tool === t.name ? null : t.name));
+      if (this.interactive) b.addEventListener('click', () => this.selectTool(this.tool === t.name ? null : t.name));
+      else b.tabIndex = -1;
       box.append(b);
       this.tiles.set(t.name, { button: b, canvas: c, polys: t.polys });
     });
@@ -188,14 +195,16 @@ export class LevelPlayer {
       t.button.classList.toggle('selected', selected);
       t.button.setAttribute('aria-pressed', String(selected));
       t.button.disabled = busy;
-      drawToolTile(t.canvas, t.polys, this.tileWorld, this.tileCss, dpr, { selected, disabled: busy });
+      const color = this.toolColors?.[this.scene.tools.findIndex((x) => x.name === name) % this.toolColors.length];
+      drawToolTile(t.canvas, t.polys, this.tileWorld, this.tileCss, dpr, { selected, disabled: busy, color });
     }
   }
 
   // ----- interaction ------------------------------------------------------------------
 
   key(e) {
-    if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement || e.altKey || e.ctrlKey || e.metaKey) return;
+    if (e.target instanceof HTMLInputElement || e.target instanceof HTMLSelectElement ||
+      e.target instanceof HTMLTextAreaElement || e.altKey || e.ctrlKey || e.metaKey) return;
     if (!this.scene || this.el.stage.offsetParent === null) return;
     const n = Number(e.key);
     if (n >= 1 && n <= this.scene.tools.length) {
@@ -309,7 +318,7 @@ export class LevelPlayer {
   setPhase(p) {
     this.phase = p;
     this.el.stage.dataset.phase = p;
-    this.el.reset.disabled = p === 'idle' || (this.locked && p === 'solved');
+    if (this.el.reset) this.el.reset.disabled = p === 'idle' || (this.locked && p === 'solved');
     const banner = this.el.banner;
     if (p === 'solved') {
       banner.textContent = 'Success!';

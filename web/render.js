@@ -177,7 +177,7 @@ export class SceneView {
 
 /** Draws a tool for the palette: `polys` relative to the placement point, which sits at the
  * tile's centre; `worldSize` world units across the tile, so tools keep the scene's scale. */
-export function drawToolTile(canvas, polys, worldSize, cssSize, dpr, { selected, disabled }) {
+export function drawToolTile(canvas, polys, worldSize, cssSize, dpr, { selected, disabled, color = null }) {
   canvas.style.width = `${cssSize}px`;
   canvas.style.height = `${cssSize}px`;
   canvas.width = Math.round(cssSize * dpr);
@@ -187,7 +187,9 @@ export function drawToolTile(canvas, polys, worldSize, cssSize, dpr, { selected,
   ctx.setTransform(1, 0, 0, 1, 0, 0);
   ctx.clearRect(0, 0, canvas.width, canvas.height);
   ctx.setTransform(k, 0, 0, -k, canvas.width / 2, canvas.height / 2);
-  ctx.fillStyle = ctx.strokeStyle = disabled && !selected ? '#9fb3e3' : PALETTE.blue;
+  // `color`: the watch mode's per-tool colours (faded when disabled); else the game's blue.
+  ctx.globalAlpha = color && disabled && !selected ? 0.45 : 1;
+  ctx.fillStyle = ctx.strokeStyle = color ?? (disabled && !selected ? '#9fb3e3' : PALETTE.blue);
   ctx.lineWidth = 0.8 / k;
   for (const p of polys) {
     polygonPath(ctx, p);

@@ -35,6 +35,7 @@ use crate::simulate::Action;
 use crate::world::PhysicsConfig;
 use models::Sampler;
 use policy::{Policy, StepRule};
+pub use policy::{PolicyState, ToolGaussian};
 use prior::{Prior, PriorY, Proposer};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -111,6 +112,68 @@ pub struct AgentConfig {
     /// rewards below `reward_floor` are raised to it.
     pub reward_min_base: f64,
     pub reward_floor: f64,
+    /// Record, for every scored event (`prior_sample`, `proposal`, `simulated`), the imagined
+    /// paths of the goal objects (the browser's "watch the model" mode). Off by default, so
+    /// the CLI's events are unchanged.
+    pub record_paths: bool,
+    /// The model's mental simulator: overrides of the game's physics for its internal
+    /// (imagined) simulations, and for the no-action run that normalises the reward. Real
+    /// attempts always use the game's exact physics.
+    pub imagination: Imagination,
+}
+
+/// Overrides of the game's [`PhysicsConfig`] for the model's imagined simulations (each
+/// `None` keeps the game's value). The internal model is an approximate simulator (noisy
+/// already), so it need not pay for the game's exactness: see the README for what each
+/// setting saves and what it does to the fit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Imagination {
+    /// Contact-solver iterations per step (the game: 10).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pgs_iterations: Option<usize>,
+    /// End an imagined run once every body is slower than this (px/s) for `rest_ticks`
+    /// ticks (the game: 0.05 px/s for 30 ticks, chosen to change no recorded outcome).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rest_speed: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rest_ticks: Option<u32>,
+    /// Level-time horizon of an imagined run (s; the game: 20).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon_s: Option<f64>,
+}
+
+impl Imagination {
+    /// The physics of imagined runs, given the game's.
+    pub fn apply(&self, game: &PhysicsConfig) -> PhysicsConfig {
+        let mut p = game.clone();
+        if let Some(v) = self.pgs_iterations {
+            p.pgs_iterations = v;
+        }
+        if let Some(v) = self.rest_speed {
+            p.rest_speed = v;
+        }
+        if let Some(v) = self.rest_ticks {
+            p.rest_ticks = v;
+        }
+        if let Some(v) = self.horizon_s {
+            p.horizon_s = v;
+        }
+        p
+    }
+
+    fn validate(&self) -> Result<(), AgentError> {
+        let ok = self.pgs_iterations.is_none_or(|v| v >= 1)
+            && self.rest_speed.is_none_or(|v| v.is_finite() && v >= 0.0)
+            && self.horizon_s.is_none_or(|v| v.is_finite() && v > 0.0);
+        if ok {
+            Ok(())
+        } else {
+            Err(AgentError::Config(
+                "imagination: pgs_iterations >= 1, rest_speed >= 0 and horizon_s > 0 (finite)".to_string(),
+            ))
+        }
+    }
 }
 
 impl Default for AgentConfig {
@@ -137,6 +200,8 @@ impl Default for AgentConfig {
             max_attempts: 11,
             reward_min_base: 1.0,
             reward_floor: -1.0,
+            record_paths: false,
+            imagination: Imagination::default(),
         }
     }
 }
@@ -183,7 +248,7 @@ impl AgentConfig {
         {
             return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0 and reward_min_base > 0");
         }
-        Ok(())
+        self.imagination.validate()
     }
 }
 
@@ -208,6 +273,13 @@ pub enum Reason {
     Direct,
 }
 
+/// The imagined paths of one scored event: for each of its `n_sims` noisy simulations in
+/// turn, and within one simulation for each goal object in turn (the condition's objects in
+/// its order; for AnyInGoal every counted body in creation order), the object's (x, y) world
+/// position (px) at placement and after every 0.1 s tick until the imagined run ended (goal
+/// reached, everything at rest, or the horizon). Empty unless `record_paths`.
+pub type Paths = Vec<Vec<[f64; 2]>>;
+
 /// What one [`Agent::step`] did. `sims` is the number of internal simulations so far.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
@@ -219,6 +291,9 @@ pub enum AgentEvent {
         y: f64,
         reward: f64,
         sims: u64,
+        /// With `record_paths`: see [`Paths`].
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        paths: Paths,
     },
     /// A proposal of the loop, scored by simulation.
     Proposal {
@@ -228,6 +303,8 @@ pub enum AgentEvent {
         reward: f64,
         source: Source,
         sims: u64,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        paths: Paths,
     },
     /// After a failed attempt: another tool imagined at the same position.
     Simulated {
@@ -236,6 +313,8 @@ pub enum AgentEvent {
         y: f64,
         reward: f64,
         sims: u64,
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        paths: Paths,
     },
     /// A placement in the world (noiseless physics); `attempt` counts from 1.
     Action {
@@ -290,7 +369,10 @@ pub struct Agent {
     level: Level,
     model: Model,
     cfg: AgentConfig,
+    /// The game's physics (real attempts).
     physics: PhysicsConfig,
+    /// The model's mental simulator (`cfg.imagination` applied to `physics`).
+    imagined: PhysicsConfig,
     rng: ChaCha8Rng,
     checker: PlacementChecker,
     proposer: Proposer,
@@ -302,6 +384,9 @@ pub struct Agent {
     work: VecDeque<Work>,
     /// Imagined actions not yet tried in the world.
     candidates: Vec<Candidate>,
+    /// Actions tried in the world (tool, x, y): the world is deterministic, so none is worth
+    /// trying again, nor imagining again as a counterfactual.
+    tried: Vec<(usize, f64, f64)>,
     since_action: usize,
     /// Has the policy learnt from a positive reward yet? Until then the no-sim model, which
     /// has no imagined rewards to start from, proposes from the prior.
@@ -354,11 +439,13 @@ impl Agent {
             (cfg.policy_sd_min, cfg.policy_sd_max),
             (level.dims.x, level.dims.y),
         );
+        let imagined = cfg.imagination.apply(&physics);
         let mut agent = Agent {
             level,
             model,
             cfg,
             physics,
+            imagined,
             rng,
             checker,
             proposer,
@@ -367,13 +454,15 @@ impl Agent {
             init_done: 0,
             work: VecDeque::new(),
             candidates: Vec::new(),
+            tried: Vec::new(),
             since_action: 0,
             informed: false,
             attempts: Vec::new(),
             sims: 0,
             finished: None,
         };
-        let m = reward::measure(&agent.checker, &agent.level, None, &agent.physics, None, false)
+        // The normaliser is the model's own (noiseless) imagining of the run without a tool.
+        let m = reward::measure(&agent.checker, &agent.level, None, &agent.imagined, None, false, false)
             .expect("a run without a placement needs no placement check");
         agent.sims += 1;
         agent.baseline = m.d_min.is_finite().then_some(m.d_min);
@@ -394,6 +483,12 @@ impl Agent {
 
     pub fn policy(&self) -> &Policy {
         &self.policy
+    }
+
+    /// The current policy as plain data: per tool, its mixture weight and its Gaussian's
+    /// mean and sds (px), in the level's tool order.
+    pub fn policy_state(&self) -> PolicyState {
+        self.policy.state(&self.level.tool_names())
     }
 
     /// d_min of the run without a tool, the reward's normaliser.
@@ -507,10 +602,12 @@ impl Agent {
         (k, x, y, sampler_source)
     }
 
-    /// Mean reward of `n_sims` noisy simulations of tool `k` at (x, y).
-    fn score(&mut self, k: usize, x: f64, y: f64) -> f64 {
+    /// Mean reward of `n_sims` noisy simulations of tool `k` at (x, y), and their paths
+    /// (with `record_paths`).
+    fn score(&mut self, k: usize, x: f64, y: f64) -> (f64, Paths) {
         let action = Action::new(self.tool_name(k), x, y);
         let mut total = 0.0;
+        let mut paths = Vec::new();
         for _ in 0..self.cfg.n_sims {
             let noise = NoiseRng {
                 sd_direction: self.cfg.sd_direction,
@@ -518,13 +615,17 @@ impl Agent {
                 seed: self.rng.next_u64(),
             };
             self.sims += 1;
-            match reward::measure(&self.checker, &self.level, Some(&action), &self.physics, Some(noise), true) {
-                Ok(m) => total += reward::reward(&m, self.baseline, self.clamp()),
+            let record = self.cfg.record_paths;
+            match reward::measure(&self.checker, &self.level, Some(&action), &self.imagined, Some(noise), true, record) {
+                Ok(m) => {
+                    total += reward::reward(&m, self.baseline, self.clamp());
+                    paths.extend(m.paths);
+                }
                 // Callers only score valid placements; an invalid one is worth nothing.
-                Err(_) => return 0.0,
+                Err(_) => return (0.0, paths),
             }
         }
-        total / self.cfg.n_sims as f64
+        (total / self.cfg.n_sims as f64, paths)
     }
 
     fn clamp(&self) -> reward::Clamp {
@@ -547,15 +648,15 @@ impl Agent {
 
     fn prior_sample(&mut self, k: usize) -> AgentEvent {
         let (x, y) = self.sample_tool(k);
-        let reward = self.score(k, x, y);
+        let (reward, paths) = self.score(k, x, y);
         self.learn(k, x, y, reward);
         self.candidates.push(Candidate { tool: k, x, y, reward });
-        AgentEvent::PriorSample { tool: self.tool_name(k), x, y, reward, sims: self.sims }
+        AgentEvent::PriorSample { tool: self.tool_name(k), x, y, reward, sims: self.sims, paths }
     }
 
     fn proposal(&mut self) -> AgentEvent {
         let (k, x, y, source) = self.propose();
-        let reward = self.score(k, x, y);
+        let (reward, paths) = self.score(k, x, y);
         let c = Candidate { tool: k, x, y, reward };
         if reward > self.cfg.threshold {
             self.work.push_back(Work::Act(c, Reason::Threshold));
@@ -568,7 +669,7 @@ impl Agent {
                 self.work.push_back(Work::Act(best, Reason::Best));
             }
         }
-        AgentEvent::Proposal { tool: self.tool_name(k), x, y, reward, source, sims: self.sims }
+        AgentEvent::Proposal { tool: self.tool_name(k), x, y, reward, source, sims: self.sims, paths }
     }
 
     /// Removes and returns the best imagined action not tried yet (first of equals).
@@ -591,20 +692,21 @@ impl Agent {
     fn act(&mut self, c: Candidate, reason: Reason) -> AgentEvent {
         let tool = self.tool_name(c.tool);
         let action = Action::new(tool.clone(), c.x, c.y);
-        let m = reward::measure(&self.checker, &self.level, Some(&action), &self.physics, None, false)
+        let m = reward::measure(&self.checker, &self.level, Some(&action), &self.physics, None, false, false)
             .expect("the agent only acts on checked placements");
         let reward = reward::reward(&m, self.baseline, self.clamp());
         self.attempts.push(Attempt { tool: tool.clone(), x: c.x, y: c.y, solved: m.solved });
         self.since_action = 0;
         // An action tried in the world is no longer a candidate (the world is deterministic).
         self.candidates.retain(|o| !(o.tool == c.tool && o.x == c.x && o.y == c.y));
+        self.tried.push((c.tool, c.x, c.y));
         if m.solved {
             self.work.clear();
         } else {
             self.learn(c.tool, c.x, c.y, reward);
             if self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
                 for k in 0..self.level.tools.len() {
-                    if k != c.tool && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
+                    if !self.was_tried(k, c.x, c.y) && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
                         self.work.push_back(Work::Imagine { tool: k, x: c.x, y: c.y });
                     }
                 }
@@ -626,10 +728,14 @@ impl Agent {
         e
     }
 
+    fn was_tried(&self, k: usize, x: f64, y: f64) -> bool {
+        self.tried.iter().any(|&(t, tx, ty)| t == k && tx == x && ty == y)
+    }
+
     fn imagine(&mut self, k: usize, x: f64, y: f64) -> AgentEvent {
-        let reward = self.score(k, x, y);
+        let (reward, paths) = self.score(k, x, y);
         self.learn(k, x, y, reward);
         self.candidates.push(Candidate { tool: k, x, y, reward });
-        AgentEvent::Simulated { tool: self.tool_name(k), x, y, reward, sims: self.sims }
+        AgentEvent::Simulated { tool: self.tool_name(k), x, y, reward, sims: self.sims, paths }
     }
 }

@@ -33,6 +33,22 @@ pub struct StepRule {
     pub natural: bool,
 }
 
+/// One tool's component of the policy, as plain data (positions in px).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ToolGaussian {
+    pub tool: String,
+    /// Mixture weight (the weights of all tools sum to 1).
+    pub weight: f64,
+    pub mean: [f64; 2],
+    pub sd: [f64; 2],
+}
+
+/// The whole mixture (see [`Policy::state`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PolicyState {
+    pub tools: Vec<ToolGaussian>,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Policy {
     /// `PER_TOOL` parameters per tool, tool-major.
@@ -55,6 +71,20 @@ impl Policy {
             theta.extend_from_slice(&[0.0, mean[0] / scale, mean[1] / scale, 0.0, 0.0]);
         }
         Policy { theta, scale, sd_min: bounds.0, sd_max: bounds.1, width: scene.0, height: scene.1 }
+    }
+
+    /// The mixture as plain data; `names` are the tools' names in policy order.
+    pub fn state(&self, names: &[String]) -> PolicyState {
+        let w = self.weights();
+        let tools = (0..self.tools())
+            .map(|k| ToolGaussian {
+                tool: names.get(k).cloned().unwrap_or_default(),
+                weight: w[k],
+                mean: self.mean(k),
+                sd: self.sd(k),
+            })
+            .collect();
+        PolicyState { tools }
     }
 
     pub fn tools(&self) -> usize {

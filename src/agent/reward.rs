@@ -1,36 +1,65 @@
 //! The model's reward: 1 - d_min(action) / d_min(no action), where d_min is the minimum over
-//! a run of the distance between the goal region and any goal (red) object.
+//! a run of the distance between the goal and the goal (red) objects.
 //!
-//! - In-goal conditions: the distance to the goal object's region (Goal polygon or Container
-//!   interior), or to its solid shapes if it has no region.
-//! - SpecificTouch: the distance to the touched object's solid shapes.
+//! The distance is the one of the authors' environment (pyGameWorld's
+//! `distanceToGoalContainer`): a POINT distance from each goal object's body position (ball
+//! centre, polygon or compound centroid, as `World::pose` reports it), not a shape-to-shape
+//! distance:
+//!
+//! - Container goal: 0 when the point is inside the region the container's points enclose,
+//!   otherwise the distance from the point to the segment from the container's first point
+//!   to its last point: its opening ("the distance to the top of the container"). A ball
+//!   resting against the outside of a wall is therefore as far from the goal as it is from
+//!   the opening, not a few px (shape distances made such near misses score almost 1 and
+//!   trapped the policy there).
+//! - Goal polygon: the distance from the point to the polygon, 0 inside.
+//! - SpecificTouch: the authors use a crude proxy (the difference of the two objects'
+//!   distances from the origin); here it is the distance between the two objects' solid
+//!   shapes instead, which is 0 exactly when they touch.
 //! - The goal objects are `target_objects()`; for AnyInGoal every dynamic body that the
 //!   condition counts. FridgeMagnet's goal object is the placed tool itself, which does not
 //!   exist without an action: there the normaliser is the tool's own distance at placement.
 //!
-//! Runs use the game's stepping loop (`simulate::start` + `tick_with`); noisy runs stop as
-//! soon as d_min is 0, since the minimum cannot fall further.
+//! As in the authors' model, which reads the goal objects' positions off the path their
+//! engine returns every 0.1 s, the distance is taken at the start and after every 0.1 s tick
+//! (not after every physics step). Noisy runs stop as soon as d_min is 0, since the minimum
+//! cannot fall further.
 
-use crate::geom::{self, Shape};
-use crate::level::{GoalCondition, Level};
+use crate::geom::{self, Vec2};
+use crate::level::{GoalCondition, Level, ObjectShape};
 use crate::noise::NoiseRng;
 use crate::placement::{PlacementChecker, PlacementError};
 use crate::simulate::{self, Action, TickResult};
 use crate::world::{PhysicsConfig, World};
 
 /// What one run measured.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RunMeasure {
     pub d_min: f64,
     /// The distance at the start (before any step).
     pub d_start: f64,
     pub solved: bool,
+    /// With `record`: the positions of each goal object (in [`Probe`] target order) at the
+    /// start and after every tick until the run ended; empty otherwise.
+    pub paths: Vec<Vec<[f64; 2]>>,
+}
+
+/// How the distance to the goal is measured.
+#[derive(Clone, Debug, PartialEq)]
+enum GoalShape {
+    /// The container's region (its points, closed), whose first and last points are the
+    /// ends of its opening. `None`: the container moves, read its region off the world.
+    Container(Option<Vec<Vec2>>),
+    /// A Goal polygon (static) or any other region-bearing object.
+    Region(Option<Vec<Vec2>>),
+    /// SpecificTouch: the solid shapes of the two objects.
+    Touch,
 }
 
 /// Which bodies of one world the distance is measured between.
 struct Probe {
     goal: usize,
-    touch: bool,
+    shape: GoalShape,
     targets: Vec<usize>,
 }
 
@@ -50,34 +79,114 @@ impl Probe {
         if targets.is_empty() {
             return None;
         }
-        Some(Probe { goal, touch: matches!(level.goal, GoalCondition::SpecificTouch { .. }), targets })
+        // A static goal's region never moves: read it once.
+        let fixed = (!world.is_dynamic(goal)).then(|| world.region(goal)).flatten();
+        let is_container = level.object(level.goal.goal()).is_some_and(|o| matches!(o.shape, ObjectShape::Container { .. }));
+        let shape = match &level.goal {
+            GoalCondition::SpecificTouch { .. } => GoalShape::Touch,
+            _ if world.region(goal).is_none() => GoalShape::Touch,
+            _ if is_container => GoalShape::Container(fixed),
+            _ => GoalShape::Region(fixed),
+        };
+        Some(Probe { goal, shape, targets })
     }
 
     fn distance(&self, world: &World) -> f64 {
-        let region: Vec<Shape> = match (self.touch, world.region(self.goal)) {
-            (false, Some(r)) => vec![Shape::Polygon(r)],
-            _ => world.shapes(self.goal),
+        let live;
+        let region = match &self.shape {
+            GoalShape::Touch => return self.shape_distance(world),
+            GoalShape::Container(Some(r)) | GoalShape::Region(Some(r)) => r,
+            GoalShape::Container(None) | GoalShape::Region(None) => match world.region(self.goal) {
+                Some(r) => {
+                    live = r;
+                    &live
+                }
+                None => return self.shape_distance(world),
+            },
         };
+        let container = matches!(self.shape, GoalShape::Container(_));
+        let mut best = f64::INFINITY;
+        for &t in &self.targets {
+            let p = world.pose(t);
+            let d = point_goal_distance(region, Vec2::new(p.x, p.y), container);
+            best = best.min(d);
+        }
+        best
+    }
+
+    /// The distance between the solid shapes of the goal object and of the goal objects.
+    fn shape_distance(&self, world: &World) -> f64 {
+        let goal_shapes = world.shapes(self.goal);
         let mut best = f64::INFINITY;
         for &t in &self.targets {
             for s in world.shapes(t) {
-                for r in &region {
-                    best = best.min(geom::distance(&s, r).max(0.0));
+                for g in &goal_shapes {
+                    best = best.min(geom::distance(&s, g).max(0.0));
                 }
             }
         }
         best
     }
+
+    fn positions<'a>(&'a self, world: &'a World) -> impl Iterator<Item = [f64; 2]> + 'a {
+        self.targets.iter().map(|&t| {
+            let p = world.pose(t);
+            [p.x, p.y]
+        })
+    }
 }
 
-/// The distance from the goal region to the nearest goal object in `world`, or `None` when
-/// none of the named objects exists (no placed tool).
+/// Is `p` inside the polygon `poly` (any simple polygon, boundary included)? Container
+/// regions need not be convex, so this is the crossing-number test, not the convex one.
+pub fn point_in_polygon(poly: &[Vec2], p: Vec2) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if segment_distance(a, b, p) == 0.0 {
+            return true;
+        }
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
+    }
+    inside
+}
+
+/// Distance from `p` to the segment a-b.
+pub fn segment_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
+    let e = b - a;
+    let l2 = e.length_sq();
+    let t = if l2 > 0.0 { ((p - a).dot(e) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + e * t)).length()
+}
+
+/// The authors' point distance to a goal region: 0 inside; outside, to the opening (the
+/// segment from the first to the last point) of a container, or to the nearest edge of a
+/// Goal polygon.
+pub fn point_goal_distance(region: &[Vec2], p: Vec2, container: bool) -> f64 {
+    if region.is_empty() || point_in_polygon(region, p) {
+        return 0.0;
+    }
+    let n = region.len();
+    if container {
+        return segment_distance(region[0], region[n - 1], p);
+    }
+    (0..n).map(|i| segment_distance(region[i], region[(i + 1) % n], p)).fold(f64::INFINITY, f64::min)
+}
+
+/// The distance from the goal to the nearest goal object in `world`, or `None` when none of
+/// the named objects exists (no placed tool).
 pub fn goal_distance(level: &Level, world: &World) -> Option<f64> {
     Probe::new(level, world).map(|p| p.distance(world))
 }
 
-/// Simulates `action` (or none) and tracks d_min after every physics step. With
-/// `stop_at_zero`, the run ends as soon as d_min reaches 0 (the reward is then known).
+/// Simulates `action` (or none) and tracks d_min at the start and after every tick. With
+/// `stop_at_zero`, the run ends as soon as d_min reaches 0 (the reward is then known). With
+/// `record`, the goal objects' positions are kept at the same instants.
 pub fn measure(
     checker: &PlacementChecker,
     level: &Level,
@@ -85,22 +194,34 @@ pub fn measure(
     physics: &PhysicsConfig,
     noise: Option<NoiseRng>,
     stop_at_zero: bool,
+    record: bool,
 ) -> Result<RunMeasure, PlacementError> {
     let mut sim = simulate::start(checker, level, action, physics, noise)?;
     let probe = Probe::new(level, sim.world());
     let d_start = probe.as_ref().map_or(f64::INFINITY, |p| p.distance(sim.world()));
+    let mut paths: Vec<Vec<[f64; 2]>> = Vec::new();
+    if let (true, Some(p)) = (record, &probe) {
+        paths = p.positions(sim.world()).map(|x| vec![x]).collect();
+    }
     let mut d_min = d_start;
     loop {
-        let r = sim.tick_with(|w| {
-            if let Some(p) = &probe {
-                d_min = d_min.min(p.distance(w));
+        if stop_at_zero && d_min <= 0.0 {
+            break;
+        }
+        let r = sim.tick();
+        if let Some(p) = &probe {
+            d_min = d_min.min(p.distance(sim.world()));
+            if record {
+                for (path, x) in paths.iter_mut().zip(p.positions(sim.world())) {
+                    path.push(x);
+                }
             }
-        });
-        if r != TickResult::Running || (stop_at_zero && d_min <= 0.0) {
+        }
+        if r != TickResult::Running {
             break;
         }
     }
-    Ok(RunMeasure { d_min, d_start, solved: sim.outcome().status.is_solved() })
+    Ok(RunMeasure { d_min, d_start, solved: sim.outcome().status.is_solved(), paths })
 }
 
 /// How rewards are clamped.
@@ -123,4 +244,39 @@ pub fn reward(m: &RunMeasure, baseline: Option<f64>, clamp: Clamp) -> f64 {
         return 0.0;
     }
     (1.0 - m.d_min / base.max(clamp.min_base)).clamp(clamp.floor.min(1.0), 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v(x: f64, y: f64) -> Vec2 {
+        Vec2::new(x, y)
+    }
+
+    #[test]
+    fn container_distance_is_to_the_opening() {
+        // Basic's container: walls down from (330, 100) and up to (375, 100), open at the top.
+        let c = [v(330.0, 100.0), v(330.0, 5.0), v(375.0, 5.0), v(375.0, 100.0)];
+        assert_eq!(point_goal_distance(&c, v(350.0, 50.0), true), 0.0, "inside");
+        assert_eq!(point_goal_distance(&c, v(350.0, 130.0), true), 30.0, "above the opening");
+        // A ball resting against the outer left wall, 15 px from the floor: far from the
+        // opening, although its shape is a few px from the region.
+        let beside = point_goal_distance(&c, v(314.0, 15.0), true);
+        assert!((beside - (16.0f64 * 16.0 + 85.0 * 85.0).sqrt()).abs() < 1e-9, "{beside}");
+        // A Goal polygon counts its nearest edge.
+        let floor = [v(0.0, 0.0), v(0.0, 7.0), v(600.0, 7.0), v(600.0, 0.0)];
+        assert_eq!(point_goal_distance(&floor, v(100.0, 22.0), false), 15.0);
+        assert_eq!(point_goal_distance(&floor, v(100.0, 3.0), false), 0.0);
+    }
+
+    #[test]
+    fn point_in_polygon_handles_non_convex_regions() {
+        // A U-shaped polygon: the notch is outside.
+        let u = [v(0.0, 0.0), v(30.0, 0.0), v(30.0, 30.0), v(20.0, 30.0), v(20.0, 10.0), v(10.0, 10.0), v(10.0, 30.0), v(0.0, 30.0)];
+        assert!(point_in_polygon(&u, v(5.0, 20.0)));
+        assert!(!point_in_polygon(&u, v(15.0, 20.0)));
+        assert!(point_in_polygon(&u, v(15.0, 5.0)));
+        assert!(point_in_polygon(&u, v(10.0, 20.0)), "boundary counts as inside");
+    }
 }
