@@ -126,7 +126,8 @@ pub fn fit_guessing(ours: &[(String, String, f64)], theirs: &[Guessing]) -> Gues
             }
         }
     }
-    let level_has = |l: &str, f: &dyn Fn(&str, &str) -> f64| theirs.iter().filter(|g| g.level == l).any(|g| f(l, &g.tool) > 0.0);
+    let level_has =
+        |l: &str, f: &dyn Fn(&str, &str) -> f64| theirs.iter().filter(|g| g.level == l).any(|g| f(l, &g.tool) > 0.0);
     let theirs_p = |l: &str, t: &str| theirs.iter().find(|g| g.level == l && g.tool == t).map_or(0.0, |g| g.p);
     let ours_p = |l: &str, t: &str| ours.iter().find(|(a, b, _)| a == l && b == t).map_or(0.0, |x| x.2);
     let unsolvable_here =

@@ -344,10 +344,8 @@ fn run(cli: &Cli) -> Result<(), String> {
                 Some(path) => {
                     let theirs = vtools::grid::read_guessing(&path.display().to_string(), &read(path)?)
                         .map_err(|e| e.to_string())?;
-                    let ours: Vec<(String, String, f64)> = all
-                        .iter()
-                        .flat_map(|(l, m)| m.iter().map(move |(t, g)| (l.clone(), t.clone(), g.p)))
-                        .collect();
+                    let ours: Vec<(String, String, f64)> =
+                        all.iter().flat_map(|(l, m)| m.iter().map(move |(t, g)| (l.clone(), t.clone(), g.p))).collect();
                     let fit = vtools::grid::fit_guessing(&ours, &theirs);
                     println!(
                         "guessing: {} level-tool pairs, Pearson r {}, levels solvable there but not here: {}",
@@ -382,7 +380,8 @@ fn run(cli: &Cli) -> Result<(), String> {
             eval_cmd(model, levels, *runs, *seed, out, shard.as_deref(), config, cfg)?;
         }
         Command::Merge { shards, out } => {
-            let files = shards.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<Vec<_>, String>>()?;
+            let files =
+                shards.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<Vec<_>, String>>()?;
             write(out, &vtools::agent::eval::merge(&files).map_err(|e| e.to_string())?)?;
         }
     }

@@ -390,3 +390,27 @@ fn real_attempts_use_the_game_physics_whatever_the_imagination() {
     }
     assert!(acted >= 1);
 }
+
+/// The world is deterministic, so placing the same tool at the same point twice can only
+/// fail twice: no run repeats an action. Bridge is where the counterfactual imagining of the
+/// other tools at a failed point used to bring a tried action back as the best candidate.
+#[test]
+fn no_run_repeats_an_action() {
+    let cfg = AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, ..AgentConfig::default() };
+    let mut acted = 0;
+    for model in [Model::Ssup, Model::NoPrior, Model::NoUpdate] {
+        for seed in 0..6 {
+            let ev = events("Bridge", model, &cfg, seed);
+            let mut seen: Vec<(String, f64, f64)> = Vec::new();
+            for e in &ev {
+                if let AgentEvent::Action { tool, x, y, attempt, .. } = e {
+                    let key = (tool.clone(), *x, *y);
+                    assert!(!seen.contains(&key), "{model} seed {seed}: attempt {attempt} repeats {key:?}");
+                    seen.push(key);
+                }
+            }
+            acted += seen.len();
+        }
+    }
+    assert!(acted > 18 * 3, "the runs made few attempts ({acted}): the test would not see repeats");
+}

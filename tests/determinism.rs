@@ -42,6 +42,14 @@ fn stored_digests_reproduce_natively() {
         let level = catalog::load(&f.level).unwrap();
         let (o, t) = simulate_recorded(&level, Some(&Action::new(f.tool.clone(), f.x, f.y)), &cfg, f.every);
         let status = serde_json::to_value(&o.status).unwrap()["status"].as_str().unwrap().to_string();
-        assert_eq!((status, o.steps, t.digest()), (f.status.clone(), f.steps, f.digest.clone()), "{} {} ({}, {})", f.level, f.tool, f.x, f.y);
+        assert_eq!(
+            (status, o.steps, t.digest()),
+            (f.status.clone(), f.steps, f.digest.clone()),
+            "{} {} ({}, {})",
+            f.level,
+            f.tool,
+            f.x,
+            f.y
+        );
     }
 }

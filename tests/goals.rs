@@ -59,23 +59,29 @@ fn run(lv: &Level) -> (Status, f64) {
 #[test]
 fn specific_in_goal_timer_counts_from_entry_tick() {
     // Resting inside the region from the start: entry on tick 1.
-    let lv = level(json!({"Goal": floor_goal(), "Ball": ball(150.0, 11.0)}),
-                   json!({"type": "SpecificInGoal", "goal": "Goal", "obj": "Ball", "duration": 1}));
+    let lv = level(
+        json!({"Goal": floor_goal(), "Ball": ball(150.0, 11.0)}),
+        json!({"type": "SpecificInGoal", "goal": "Goal", "obj": "Ball", "duration": 1}),
+    );
     let (status, t) = run(&lv);
     assert_eq!(status, Status::Solved);
     assert_eq!(t, win_time(1, 1.0));
     assert!((t - 1.2).abs() < 1e-9, "1 s held from tick 1 is won on tick 12 (float rounding), got {t}");
     // A string duration behaves like the number.
-    let lv = level(json!({"Goal": floor_goal(), "Ball": ball(150.0, 11.0)}),
-                   json!({"type": "SpecificInGoal", "goal": "Goal", "obj": "Ball", "duration": "2"}));
+    let lv = level(
+        json!({"Goal": floor_goal(), "Ball": ball(150.0, 11.0)}),
+        json!({"type": "SpecificInGoal", "goal": "Goal", "obj": "Ball", "duration": "2"}),
+    );
     assert_eq!(run(&lv), (Status::Solved, win_time(1, 2.0)));
 }
 
 #[test]
 fn specific_in_goal_needs_the_named_object() {
     // Another ball sits in the goal; the named one is elsewhere.
-    let lv = level(json!({"Goal": floor_goal(), "Other": ball(150.0, 11.0), "Ball": ball(400.0, 11.0)}),
-                   json!({"type": "SpecificInGoal", "goal": "Goal", "obj": "Ball", "duration": 1}));
+    let lv = level(
+        json!({"Goal": floor_goal(), "Other": ball(150.0, 11.0), "Ball": ball(400.0, 11.0)}),
+        json!({"type": "SpecificInGoal", "goal": "Goal", "obj": "Ball", "duration": 1}),
+    );
     assert_eq!(run(&lv).0, Status::NotSolved);
 }
 
@@ -105,7 +111,10 @@ fn many_in_goal_any_listed_object_counts() {
     let lv = level(json!({"Goal": floor_goal(), "A": ball(400.0, 11.0), "B": ball(150.0, 11.0)}), gc.clone());
     assert_eq!(run(&lv), (Status::Solved, win_time(1, 1.0)));
     // An unlisted object in the goal does not count.
-    let lv = level(json!({"Goal": floor_goal(), "A": ball(400.0, 11.0), "B": ball(450.0, 11.0), "C": ball(150.0, 11.0)}), gc);
+    let lv = level(
+        json!({"Goal": floor_goal(), "A": ball(400.0, 11.0), "B": ball(450.0, 11.0), "C": ball(150.0, 11.0)}),
+        gc,
+    );
     assert_eq!(run(&lv).0, Status::NotSolved);
 }
 
@@ -120,7 +129,8 @@ fn any_in_goal_respects_exclusions() {
 
 #[test]
 fn specific_touch_wins_on_contact() {
-    let strip = json!({"type": "Poly", "color": "green", "density": 0, "vertices": [[100, 1], [100, 20], [200, 20], [200, 1]]});
+    let strip =
+        json!({"type": "Poly", "color": "green", "density": 0, "vertices": [[100, 1], [100, 20], [200, 20], [200, 1]]});
     let gc = json!({"type": "SpecificTouch", "goal": "Strip", "obj": "Ball", "duration": 0});
     // Dropped onto the strip from 100 px: touches after about 1 s.
     let lv = level(json!({"Strip": strip.clone(), "Ball": ball(150.0, 130.0)}), gc.clone());

@@ -1,7 +1,7 @@
 //! Recorded human placements of every original level (robust rows: the original engine gives
 //! the same outcome for every 1 px shift) that succeeded and that failed, and, for every
 //! validation level, a placement that solves it and one that fails, replay to their outcome.
-//! Fixtures: tests/fixtures/known_outcomes.json (scripts/make-fixtures.py).
+//! Fixtures: tests/fixtures/known_outcomes.json (tests/make-fixtures.py).
 
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -46,9 +46,20 @@ fn known_placements_reproduce() {
     for k in fixtures() {
         let level = catalog::load(&k.level).unwrap();
         let o = simulate(&level, Some(&Action::new(k.tool.clone(), k.x, k.y)), &cfg);
-        assert!(!matches!(o.status, Status::Invalid { .. }), "{} {} ({}, {}): {:?}", k.level, k.tool, k.x, k.y, o.status);
+        assert!(
+            !matches!(o.status, Status::Invalid { .. }),
+            "{} {} ({}, {}): {:?}",
+            k.level,
+            k.tool,
+            k.x,
+            k.y,
+            o.status
+        );
         if o.status.is_solved() != k.solved {
-            wrong.push(format!("{} {} ({}, {}) [{}]: expected solved={}, got {:?}", k.level, k.tool, k.x, k.y, k.source, k.solved, o.status));
+            wrong.push(format!(
+                "{} {} ({}, {}) [{}]: expected solved={}, got {:?}",
+                k.level, k.tool, k.x, k.y, k.source, k.solved, o.status
+            ));
         }
     }
     assert!(wrong.is_empty(), "{}", wrong.join("\n"));

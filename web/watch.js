@@ -120,11 +120,17 @@ export class Watch {
   setLevel(spec) {
     this.discard();
     this.level = typeof spec === 'string' ? { id: spec, name: spec } : { file: spec.file, json: spec.json, name: spec.file.replace(/\.json$/i, '') };
-    this.player.load(typeof spec === 'string' ? spec : { file: spec.file, json: spec.json });
-    this.overlay.setScene(this.player.staticScene);
+    this.loadScene();
     this.renderPanel();
     this.setState(this.state === 'loading' ? 'loading' : 'idle');
     this.layout();
+  }
+
+  /** The level at rest in the model's Game (attempt counter 0) and an empty overlay. */
+  loadScene() {
+    const l = this.level;
+    this.player.load(l.json != null ? { file: l.file, json: l.json } : l.id);
+    this.overlay.setScene(this.player.staticScene);
   }
 
   layout() {
@@ -189,8 +195,7 @@ export class Watch {
 
   reset() {
     this.discard();
-    this.player.load(this.level.json != null ? { file: this.level.file, json: this.level.json } : this.level.id);
-    this.overlay.setScene(this.player.staticScene);
+    this.loadScene();
     this.renderPanel();
     this.setState('idle');
     this.layout();
@@ -218,8 +223,7 @@ export class Watch {
       actions: [], sims: 0, mainMs: [], playing: null, t0: performance.now(), firstPlacementMs: null, outcome: null,
     };
     this.run = run;
-    this.player.load(this.level.json != null ? { file: this.level.file, json: this.level.json } : this.level.id);
-    this.overlay.setScene(this.player.staticScene);
+    this.loadScene();
     this.setState(state);
     const level = this.level.json != null ? { file: this.level.file, json: this.level.json } : { id: this.level.id };
     this.client.create(run.id, { level, model: run.model, seed: run.seed, config: JSON.stringify(cfg.config) }).then((m) => {

@@ -616,7 +616,8 @@ impl Agent {
             };
             self.sims += 1;
             let record = self.cfg.record_paths;
-            match reward::measure(&self.checker, &self.level, Some(&action), &self.imagined, Some(noise), true, record) {
+            match reward::measure(&self.checker, &self.level, Some(&action), &self.imagined, Some(noise), true, record)
+            {
                 Ok(m) => {
                     total += reward::reward(&m, self.baseline, self.clamp());
                     paths.extend(m.paths);

@@ -81,7 +81,8 @@ impl Probe {
         }
         // A static goal's region never moves: read it once.
         let fixed = (!world.is_dynamic(goal)).then(|| world.region(goal)).flatten();
-        let is_container = level.object(level.goal.goal()).is_some_and(|o| matches!(o.shape, ObjectShape::Container { .. }));
+        let is_container =
+            level.object(level.goal.goal()).is_some_and(|o| matches!(o.shape, ObjectShape::Container { .. }));
         let shape = match &level.goal {
             GoalCondition::SpecificTouch { .. } => GoalShape::Touch,
             _ if world.region(goal).is_none() => GoalShape::Touch,
@@ -273,7 +274,16 @@ mod tests {
     #[test]
     fn point_in_polygon_handles_non_convex_regions() {
         // A U-shaped polygon: the notch is outside.
-        let u = [v(0.0, 0.0), v(30.0, 0.0), v(30.0, 30.0), v(20.0, 30.0), v(20.0, 10.0), v(10.0, 10.0), v(10.0, 30.0), v(0.0, 30.0)];
+        let u = [
+            v(0.0, 0.0),
+            v(30.0, 0.0),
+            v(30.0, 30.0),
+            v(20.0, 30.0),
+            v(20.0, 10.0),
+            v(10.0, 10.0),
+            v(10.0, 30.0),
+            v(0.0, 30.0),
+        ];
         assert!(point_in_polygon(&u, v(5.0, 20.0)));
         assert!(!point_in_polygon(&u, v(15.0, 20.0)));
         assert!(point_in_polygon(&u, v(15.0, 5.0)));

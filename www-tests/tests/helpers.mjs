@@ -20,7 +20,7 @@ export const ARTIFACTS = path.join(REPO, 'www-tests', 'artifacts');
 /** Serves web/ and launches headless Chromium; `close()` undoes both. */
 export async function launch({ viewport = { width: 1100, height: 820 }, deviceScaleFactor = 1, hasTouch = false } = {}) {
   if (!existsSync(path.join(WEB, 'pkg', 'vtools.js'))) {
-    throw new Error('web/pkg is missing: run `bash scripts/build-web.sh` first');
+    throw new Error('web/pkg is missing: run `bash web/build.sh` first');
   }
   const server = await serve(WEB, 0);
   const base = `http://127.0.0.1:${server.address().port}/`;

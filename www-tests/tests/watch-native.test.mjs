@@ -34,7 +34,7 @@ test('page logs equal `vtools agent` on several levels and models', async (t) =>
 
       const doc = await downloadText(page, '#watch-json');
       assert.match(doc.name, new RegExp(`^vtools_model_${c.level}_${c.model}_seed${c.seed}\\.json$`));
-      assert.deepEqual(eventLines(doc.text), native, `${c.level}/${c.model}: event lines differ from the native CLI`);
+      assert.deepEqual(eventLines(doc.text), native, `${c.level}/${c.model}: event lines differ from the native CLI (is web/pkg built from this source? bash web/build.sh)`);
       const parsed = JSON.parse(doc.text);
       assert.deepEqual([parsed.level, parsed.model, parsed.seed], [c.level, c.model, c.seed]);
       assert.deepEqual(parsed.events, native.map((l) => JSON.parse(l)));

@@ -6,7 +6,7 @@
 // side by side a person and the model play the same level with separate attempt counters.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { launch, open, selectTool, clickWorld, waitRunEnd, waitReady, artifact } from './helpers.mjs';
+import { launch, open, selectTool, clickWorld, waitRunEnd, waitReady, artifact, percentile } from './helpers.mjs';
 import { openWatch, configure, waitDone, nativeAgent } from './watch-helpers.mjs';
 
 const SPEED = 4;
@@ -63,7 +63,9 @@ test('the model solves Basic within 10 attempts, played by the page at display s
 
 test('Pause answers within 100 ms while the worker thinks; Step shows one event; Reset clears', async (t) => {
   const env = await launch({ viewport: { width: 1300, height: 820 } });
-  const config = { n_sims: 3, max_proposals: 4, epsilon: 0.3 };
+  // Many simulations per step, so that one step takes well over 100 ms: a model on the main
+  // thread could not answer the click in time.
+  const config = { n_sims: 10, max_proposals: 4, epsilon: 0.3 };
   try {
     const { page } = env;
     const native = await nativeAgent('Catapult', 'ssup', 5, config);
@@ -89,7 +91,9 @@ test('Pause answers within 100 ms while the worker thinks; Step shows one event;
     await page.waitForFunction(() => window.__pause.painted != null, null, { timeout: 5000 });
     const m = await page.evaluate(() => window.__pause);
     const toState = m.paused - m.input, toPaint = m.painted - m.input;
-    t.diagnostic(`pause: state ${toState.toFixed(1)} ms and next frame ${toPaint.toFixed(1)} ms after the input event`);
+    const stepMs = JSON.parse(await page.evaluate(() => window.vtools.watch.document())).think_ms;
+    t.diagnostic(`pause: state ${toState.toFixed(1)} ms and next frame ${toPaint.toFixed(1)} ms after the input event; ` +
+      `worker steps so far took ${percentile(stepMs, 50).toFixed(0)} ms (median), ${Math.max(...stepMs).toFixed(0)} ms (max)`);
     assert.ok(toPaint < 100, `pause visible ${toPaint.toFixed(1)} ms after the click`);
     assert.equal(await page.getAttribute('#watch-pause', 'disabled'), '');
     const shown = (await page.evaluate(() => window.vtools.watch.stats())).events;
@@ -100,7 +104,7 @@ test('Pause answers within 100 ms while the worker thinks; Step shows one event;
     assert.equal(after.events, shown, 'no event is shown while paused');
     assert.ok(after.queued <= 1, `at most the one step in flight is computed ahead (${after.queued})`);
     assert.match(await page.textContent('#watch-status'), /^Paused/);
-    await artifact('watch/pause.json', JSON.stringify({ toStateMs: toState, toPaintMs: toPaint }, null, 1));
+    await artifact('watch/pause.json', JSON.stringify({ toStateMs: toState, toPaintMs: toPaint, stepMs }, null, 1));
 
     // Step: exactly one more event per click, the native run's next ones.
     for (let i = 1; i <= 3; i++) {

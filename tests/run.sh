@@ -3,13 +3,13 @@
 # browser tests (www-tests, headless Debian Chromium). Installs what is missing first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh test
+bash .ci/setup.sh test
 start=$(date +%s)
 echo "== cargo test" >&2
 cargo test --release --locked
 echo "== wasm-pack test --node" >&2
 wasm-pack test --node --release
 echo "== www-tests (Chromium)" >&2
-bash scripts/build-web.sh
+bash web/build.sh
 (cd www-tests && node --test --test-concurrency=1 tests/)
 echo "all tests passed in $(( $(date +%s) - start )) s" >&2

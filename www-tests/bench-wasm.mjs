@@ -1,5 +1,5 @@
-// `vtools bench` compiled to wasm, under node: node scripts/bench-wasm.mjs [CSV] [PER_LEVEL]
-// Needs the web build (bash scripts/build-web.sh). Prints the table, then the JSON report.
+// `vtools bench` compiled to wasm, under node: node www-tests/bench-wasm.mjs [CSV] [PER_LEVEL]
+// Needs the web build (bash web/build.sh). Prints the table, then the JSON report.
 import { readFileSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import path from 'node:path';

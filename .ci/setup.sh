@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what building and testing need, only where it is missing (idempotent).
-# Usage: scripts/setup.sh [build|test]   build = wasm toolchain; test = build + Chromium + npm packages.
+# Usage: .ci/setup.sh [build|test]   build = wasm toolchain; test = build + Chromium + npm packages.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 what="${1:-test}"

@@ -3,7 +3,7 @@
 
 Run after a deliberate change of the physics defaults (and say so in the commit):
 
-    cargo build --release && python3 scripts/make-fixtures.py
+    cargo build --release && python3 tests/make-fixtures.py
 
 - known_outcomes.json: for every original level (and FridgeMagnet), up to 3 recorded human
   placements that succeeded and 3 that failed in the original engine, taken from the rows
