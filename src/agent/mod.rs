@@ -141,6 +141,10 @@ pub struct Imagination {
     /// Level-time horizon of an imagined run (s; the game: 20).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub horizon_s: Option<f64>,
+    /// Physics steps per tick of an imagined run (the game: 11 of 0.01 s). Fewer, longer
+    /// steps cover the same physical time per tick: dt = game dt x game steps / this.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps_per_tick: Option<u32>,
 }
 
 impl Imagination {
@@ -159,18 +163,23 @@ impl Imagination {
         if let Some(v) = self.horizon_s {
             p.horizon_s = v;
         }
+        if let Some(n) = self.steps_per_tick {
+            p.dt = game.dt * f64::from(game.steps_per_tick) / f64::from(n);
+            p.steps_per_tick = n;
+        }
         p
     }
 
     fn validate(&self) -> Result<(), AgentError> {
         let ok = self.pgs_iterations.is_none_or(|v| v >= 1)
             && self.rest_speed.is_none_or(|v| v.is_finite() && v >= 0.0)
-            && self.horizon_s.is_none_or(|v| v.is_finite() && v > 0.0);
+            && self.horizon_s.is_none_or(|v| v.is_finite() && v > 0.0)
+            && self.steps_per_tick.is_none_or(|v| v >= 1);
         if ok {
             Ok(())
         } else {
             Err(AgentError::Config(
-                "imagination: pgs_iterations >= 1, rest_speed >= 0 and horizon_s > 0 (finite)".to_string(),
+                "imagination: pgs_iterations >= 1, steps_per_tick >= 1, rest_speed >= 0 and horizon_s > 0 (finite)".to_string(),
             ))
         }
     }
