@@ -414,3 +414,45 @@ fn no_run_repeats_an_action() {
     }
     assert!(acted > 18 * 3, "the runs made few attempts ({acted}): the test would not see repeats");
 }
+
+/// `edge` draws y at a half-normal distance from the object's top or bottom, and sliding
+/// moves a colliding point away from the object until it fits: on Prevention_A a tool drawn
+/// under the blocker settles in the slot between the blocker and the wall tops, where the
+/// level is solved (the only points below the blocker where the tall tool fits).
+#[test]
+fn edge_prior_with_sliding_settles_tools_just_clear_of_objects() {
+    let physics = PhysicsConfig::default();
+    let level = catalog::load("Prevention_A").unwrap();
+    let checker = PlacementChecker::new(&level);
+    let prior = Prior::new(&level, &physics, 20.0, PriorY::Edge, 30.0).unwrap();
+    let blocker = prior.objects.iter().find(|o| o.name == "Blocker").unwrap().clone();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let mut side = [0usize; 2];
+    for _ in 0..400 {
+        let (x, y, s) = prior.sample_point_side(&mut rng);
+        let o = prior.objects.iter().find(|o| x >= o.x_min - 20.0 && x <= o.x_max + 20.0).unwrap();
+        assert!(s == 1.0 || s == -1.0);
+        assert!(if s > 0.0 { y >= o.y_max.min(600.0) } else { y <= o.y_min }, "({x}, {y}) on the wrong side");
+        side[(s > 0.0) as usize] += 1;
+    }
+    assert!(side[0] > 120 && side[1] > 120, "above and below equally often: {side:?}");
+    // Tool obj1 (20 x 80) under the blocker (x 465..495, y 400..490): sliding finds the slot.
+    let slide = Proposer::Prior(prior.clone().with_slide(1.0));
+    let plain = Proposer::Prior(prior.clone());
+    let under = |p: &Proposer, rng: &mut ChaCha8Rng| {
+        let mut n = 0;
+        for _ in 0..300 {
+            let (x, y) = p.sample_valid(rng, &checker, "obj1", 1).unwrap_or((0.0, 0.0));
+            if x >= blocker.x_min - 20.0 && x <= blocker.x_max + 20.0 && y > 300.0 && y < blocker.y_min {
+                assert!(checker.check("obj1", x, y).is_ok());
+                n += 1;
+            }
+        }
+        n
+    };
+    let (with, without) = (under(&slide, &mut rng), under(&plain, &mut rng));
+    assert!(
+        with as f64 > 1.5 * without.max(10) as f64,
+        "sliding puts tools under the blocker: {with} vs {without} of 300"
+    );
+}

@@ -92,8 +92,12 @@ pub struct AgentConfig {
     pub prior_x_margin: f64,
     /// Prior: how y is drawn (`gaussian` around the object's centre, or `above_below`).
     pub prior_y: PriorY,
-    /// Prior: sd of y around the object's centre (px) for `gaussian`.
+    /// Prior: sd of y around the object's centre (px) for `gaussian`, of the distance from
+    /// the object's edge for `edge`.
     pub prior_y_sd: f64,
+    /// Prior: a colliding point drawn above (below) an object slides up (down) in steps of
+    /// this many px until valid, before it is resampled; 0 resamples at once.
+    pub prior_slide_step: f64,
     /// Samples drawn at most to find one valid placement.
     pub max_resample: usize,
     /// Policy start: every tool's mean (px) and sd (px), uniform tool weights.
@@ -148,6 +152,13 @@ pub struct Imagination {
 }
 
 impl Imagination {
+    /// The default mental simulator: 5 steps per tick instead of 11 and an end once every
+    /// body is slower than 5 px/s for 0.3 s, about 3.5 times cheaper than the game's physics
+    /// with no loss of fit on the original levels (see the README). `{}` is the game's.
+    pub fn model() -> Imagination {
+        Imagination { rest_speed: Some(5.0), rest_ticks: Some(3), steps_per_tick: Some(5), ..Imagination::default() }
+    }
+
     /// The physics of imagined runs, given the game's.
     pub fn apply(&self, game: &PhysicsConfig) -> PhysicsConfig {
         let mut p = game.clone();
@@ -179,7 +190,8 @@ impl Imagination {
             Ok(())
         } else {
             Err(AgentError::Config(
-                "imagination: pgs_iterations >= 1, steps_per_tick >= 1, rest_speed >= 0 and horizon_s > 0 (finite)".to_string(),
+                "imagination: pgs_iterations >= 1, steps_per_tick >= 1, rest_speed >= 0 and horizon_s > 0 (finite)"
+                    .to_string(),
             ))
         }
     }
@@ -199,9 +211,10 @@ impl Default for AgentConfig {
             prior_x_margin: 20.0,
             prior_y: PriorY::AboveBelow,
             prior_y_sd: 200.0,
+            prior_slide_step: 0.0,
             max_resample: 1000,
             policy_mean: [300.0, 300.0],
-            policy_sd: 50.0,
+            policy_sd: 100.0,
             policy_sd_min: 5.0,
             policy_sd_max: 300.0,
             sd_direction: 0.1,
@@ -210,7 +223,7 @@ impl Default for AgentConfig {
             reward_min_base: 1.0,
             reward_floor: -1.0,
             record_paths: false,
-            imagination: Imagination::default(),
+            imagination: Imagination::model(),
         }
     }
 }
@@ -243,6 +256,7 @@ impl AgentConfig {
             self.max_step,
             self.prior_x_margin,
             self.prior_y_sd,
+            self.prior_slide_step,
             self.policy_mean[0],
             self.policy_mean[1],
             self.sd_direction,
@@ -253,9 +267,10 @@ impl AgentConfig {
         if finite.iter().any(|v| !v.is_finite())
             || self.learning_rate < 0.0
             || self.prior_y_sd <= 0.0
+            || self.prior_slide_step < 0.0
             || self.reward_min_base <= 0.0
         {
-            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0 and reward_min_base > 0");
+            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0, prior_slide_step >= 0 and reward_min_base > 0");
         }
         self.imagination.validate()
     }
@@ -425,15 +440,21 @@ impl Agent {
         }
         let checker = PlacementChecker::new(&level);
         let proposer = match model.sampler() {
-            Sampler::Prior => {
-                Proposer::Prior(Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y, cfg.prior_y_sd)?)
-            }
+            Sampler::Prior => Proposer::Prior(
+                Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y, cfg.prior_y_sd)?
+                    .with_slide(cfg.prior_slide_step),
+            ),
             Sampler::Uniform => Proposer::Uniform { width: level.dims.x, height: level.dims.y },
         };
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        // Fail now, not mid-run, on a level where some tool cannot be placed at all.
+        // Fail now, not mid-run, on a level where some tool cannot be placed at all (where the
+        // sampler finds no place, `sample_tool` falls back to uniform draws).
+        let uniform = Proposer::Uniform { width: level.dims.x, height: level.dims.y };
         for t in &level.tools {
-            if proposer.sample_valid(&mut rng, &checker, &t.name, cfg.max_resample * 10).is_none() {
+            let tries = cfg.max_resample * 10;
+            if proposer.sample_valid(&mut rng, &checker, &t.name, tries).is_none()
+                && uniform.sample_valid(&mut rng, &checker, &t.name, tries).is_none()
+            {
                 return Err(AgentError::NoValidPlacement {
                     level: level.id.clone(),
                     tool: t.name.clone(),

@@ -50,6 +50,10 @@ pub enum PriorY {
     /// Above or below the object with equal probability, uniform between the object and the
     /// scene's top (or bottom).
     AboveBelow,
+    /// Above or below the object with equal probability, at a half-normal distance
+    /// |N(0, `prior_y_sd`)| from its top (or bottom) edge, truncated to the scene: tools land
+    /// close to the objects, in narrow gaps under them as often as in the open space above.
+    Edge,
 }
 
 /// The object-based prior of one level.
@@ -61,6 +65,11 @@ pub struct Prior {
     pub x_margin: f64,
     pub y: PriorY,
     pub y_sd: f64,
+    /// A colliding point drawn above (below) an object slides up (down) in steps of this
+    /// many px until it is valid or leaves the scene, before it is resampled (0: resampled
+    /// at once). Tools then settle just clear of what they hit: in a pit under a bridge,
+    /// under a blocker, on a floor.
+    pub slide_step: f64,
 }
 
 impl Prior {
@@ -100,14 +109,27 @@ impl Prior {
         if objects.is_empty() {
             return Err(AgentError::NoMovableObject { level: level.id.clone() });
         }
-        Ok(Prior { objects, width: level.dims.x, height: level.dims.y, x_margin, y, y_sd })
+        Ok(Prior { objects, width: level.dims.x, height: level.dims.y, x_margin, y, y_sd, slide_step: 0.0 })
+    }
+
+    /// The same prior with sliding (see [`Prior::slide_step`]).
+    pub fn with_slide(mut self, step: f64) -> Prior {
+        self.slide_step = step;
+        self
     }
 
     /// One candidate point (not yet checked for validity).
     pub fn sample_point(&self, rng: &mut ChaCha8Rng) -> (f64, f64) {
+        let (x, y, _) = self.sample_point_side(rng);
+        (x, y)
+    }
+
+    /// One candidate point and the side of its object it was drawn on: 1 above, -1 below,
+    /// 0 neither (`gaussian`).
+    pub fn sample_point_side(&self, rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
         let o = &self.objects[index(rng, self.objects.len())];
         let x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin).clamp(0.0, self.width);
-        let y = match self.y {
+        let (y, side) = match self.y {
             PriorY::Gaussian => {
                 // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely
                 // loops.
@@ -119,19 +141,40 @@ impl Prior {
                         break;
                     }
                 }
-                y.unwrap_or_else(|| uniform(rng, 0.0, self.height))
+                (y.unwrap_or_else(|| uniform(rng, 0.0, self.height)), 0.0)
             }
             PriorY::AboveBelow => {
                 let (below, above) = (o.y_min.clamp(0.0, self.height), o.y_max.clamp(0.0, self.height));
                 let go_above = rng.random::<f64>() < 0.5;
                 if (go_above && above < self.height) || below <= 0.0 {
-                    uniform(rng, above, self.height)
+                    (uniform(rng, above, self.height), 1.0)
                 } else {
-                    uniform(rng, 0.0, below)
+                    (uniform(rng, 0.0, below), -1.0)
                 }
             }
+            PriorY::Edge => {
+                let (below, above) = (o.y_min.clamp(0.0, self.height), o.y_max.clamp(0.0, self.height));
+                let go_above = (rng.random::<f64>() < 0.5 && above < self.height) || below <= 0.0;
+                let mut y = None;
+                for _ in 0..64 {
+                    let d = libm::fabs(self.y_sd * std_normal(rng));
+                    let v = if go_above { above + d } else { below - d };
+                    if v > 0.0 && v < self.height {
+                        y = Some(v);
+                        break;
+                    }
+                }
+                let y = y.unwrap_or_else(|| {
+                    if go_above {
+                        uniform(rng, above, self.height)
+                    } else {
+                        uniform(rng, 0.0, below)
+                    }
+                });
+                (y, if go_above { 1.0 } else { -1.0 })
+            }
         };
-        (x, y)
+        (x, y, side)
     }
 
     /// Is `x` within the prior's reach of some movable object?
@@ -169,9 +212,28 @@ impl Proposer {
         tries: usize,
     ) -> Option<(f64, f64)> {
         for _ in 0..tries {
-            let (x, y) = self.sample_point(rng);
+            let (x, mut y, side) = match self {
+                Proposer::Prior(p) => p.sample_point_side(rng),
+                Proposer::Uniform { .. } => {
+                    let (x, y) = self.sample_point(rng);
+                    (x, y, 0.0)
+                }
+            };
             if checker.check(tool, x, y).is_ok() {
                 return Some((x, y));
+            }
+            if let Proposer::Prior(p) = self {
+                if p.slide_step > 0.0 && side != 0.0 {
+                    loop {
+                        y += side * p.slide_step;
+                        if !(y > 0.0 && y < p.height) {
+                            break;
+                        }
+                        if checker.check(tool, x, y).is_ok() {
+                            return Some((x, y));
+                        }
+                    }
+                }
             }
         }
         None
