@@ -8,6 +8,8 @@ start=$(date +%s)
 echo "== cargo test" >&2
 cargo test --release --locked
 echo "== wasm-pack test --node" >&2
+# The same wasm features as the page's build (web/build.sh).
+export CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS="${CARGO_TARGET_WASM32_UNKNOWN_UNKNOWN_RUSTFLAGS:--C target-feature=+simd128}"
 wasm-pack test --node --release
 echo "== www-tests (Chromium)" >&2
 bash web/build.sh

@@ -35,7 +35,7 @@ fn wasm_events_match_native_fixture() {
 }
 
 /// The full model in wasm: solves Basic like the native build does (tests/agent.rs), and
-/// reports the time per run under node (`wasm-pack test --node --release -- --nocapture`).
+/// reports the time per run under node (`wasm-pack test --node --release --test wasm_agent -- --nocapture`).
 #[wasm_bindgen_test]
 fn wasm_ssup_solves_basic_and_reports_time_per_run() {
     let level = vtools::catalog::load("Basic").unwrap();
