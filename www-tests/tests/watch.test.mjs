@@ -63,9 +63,9 @@ test('the model solves Basic within 10 attempts, played by the page at display s
 
 test('Pause answers within 100 ms while the worker thinks; Step shows one event; Reset clears', async (t) => {
   const env = await launch({ viewport: { width: 1300, height: 820 } });
-  // Many simulations per step, so that one step takes well over 100 ms: a model on the main
-  // thread could not answer the click in time.
-  const config = { n_sims: 10, max_proposals: 4, epsilon: 0.3 };
+  // Many simulations per step with the game's own physics as the mental simulator, so that one
+  // step takes well over 100 ms: a model on the main thread could not answer the click in time.
+  const config = { n_sims: 10, max_proposals: 4, epsilon: 0.3, imagination: {} };
   try {
     const { page } = env;
     const native = await nativeAgent('Catapult', 'ssup', 5, config);
