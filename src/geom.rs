@@ -316,14 +316,35 @@ pub fn polygon_point_distance(poly: &[Vec2], c: Vec2) -> f64 {
         return 0.0;
     }
     let n = poly.len();
-    let mut best = f64::INFINITY;
+    (0..n).map(|i| segment_distance(poly[i], poly[(i + 1) % n], c)).fold(f64::INFINITY, f64::min)
+}
+
+/// Is `p` inside the polygon `poly` (any simple polygon, boundary included)? Container
+/// regions need not be convex, so this is the crossing-number test, not the convex one.
+pub fn point_in_polygon(poly: &[Vec2], p: Vec2) -> bool {
+    let n = poly.len();
+    let mut inside = false;
     for i in 0..n {
         let (a, b) = (poly[i], poly[(i + 1) % n]);
-        let e = b - a;
-        let t = ((c - a).dot(e) / e.length_sq()).clamp(0.0, 1.0);
-        best = best.min((c - (a + e * t)).length());
+        if segment_distance(a, b, p) == 0.0 {
+            return true;
+        }
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+            if p.x < x {
+                inside = !inside;
+            }
+        }
     }
-    best
+    inside
+}
+
+/// Distance from `p` to the segment a-b.
+pub fn segment_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
+    let e = b - a;
+    let l2 = e.length_sq();
+    let t = if l2 > 0.0 { ((p - a).dot(e) / l2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + e * t)).length()
 }
 
 /// The wall pieces of a container: the original engine turns each segment of the polyline
@@ -392,6 +413,25 @@ mod tests {
 
     fn v(x: f64, y: f64) -> Vec2 {
         Vec2::new(x, y)
+    }
+
+    #[test]
+    fn point_in_polygon_handles_non_convex_regions() {
+        // A U-shaped polygon: the notch is outside.
+        let u = [
+            v(0.0, 0.0),
+            v(30.0, 0.0),
+            v(30.0, 30.0),
+            v(20.0, 30.0),
+            v(20.0, 10.0),
+            v(10.0, 10.0),
+            v(10.0, 30.0),
+            v(0.0, 30.0),
+        ];
+        assert!(point_in_polygon(&u, v(5.0, 20.0)));
+        assert!(!point_in_polygon(&u, v(15.0, 20.0)));
+        assert!(point_in_polygon(&u, v(15.0, 5.0)));
+        assert!(point_in_polygon(&u, v(10.0, 20.0)), "boundary counts as inside");
     }
 
     #[test]

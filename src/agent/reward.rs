@@ -137,46 +137,18 @@ impl Probe {
     }
 }
 
-/// Is `p` inside the polygon `poly` (any simple polygon, boundary included)? Container
-/// regions need not be convex, so this is the crossing-number test, not the convex one.
-pub fn point_in_polygon(poly: &[Vec2], p: Vec2) -> bool {
-    let n = poly.len();
-    let mut inside = false;
-    for i in 0..n {
-        let (a, b) = (poly[i], poly[(i + 1) % n]);
-        if segment_distance(a, b, p) == 0.0 {
-            return true;
-        }
-        if (a.y > p.y) != (b.y > p.y) {
-            let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
-            if p.x < x {
-                inside = !inside;
-            }
-        }
-    }
-    inside
-}
-
-/// Distance from `p` to the segment a-b.
-pub fn segment_distance(a: Vec2, b: Vec2, p: Vec2) -> f64 {
-    let e = b - a;
-    let l2 = e.length_sq();
-    let t = if l2 > 0.0 { ((p - a).dot(e) / l2).clamp(0.0, 1.0) } else { 0.0 };
-    (p - (a + e * t)).length()
-}
-
 /// The authors' point distance to a goal region: 0 inside; outside, to the opening (the
 /// segment from the first to the last point) of a container, or to the nearest edge of a
 /// Goal polygon.
 pub fn point_goal_distance(region: &[Vec2], p: Vec2, container: bool) -> f64 {
-    if region.is_empty() || point_in_polygon(region, p) {
+    if region.is_empty() || geom::point_in_polygon(region, p) {
         return 0.0;
     }
     let n = region.len();
     if container {
-        return segment_distance(region[0], region[n - 1], p);
+        return geom::segment_distance(region[0], region[n - 1], p);
     }
-    (0..n).map(|i| segment_distance(region[i], region[(i + 1) % n], p)).fold(f64::INFINITY, f64::min)
+    (0..n).map(|i| geom::segment_distance(region[i], region[(i + 1) % n], p)).fold(f64::INFINITY, f64::min)
 }
 
 /// The distance from the goal to the nearest goal object in `world`, or `None` when none of
@@ -269,24 +241,5 @@ mod tests {
         let floor = [v(0.0, 0.0), v(0.0, 7.0), v(600.0, 7.0), v(600.0, 0.0)];
         assert_eq!(point_goal_distance(&floor, v(100.0, 22.0), false), 15.0);
         assert_eq!(point_goal_distance(&floor, v(100.0, 3.0), false), 0.0);
-    }
-
-    #[test]
-    fn point_in_polygon_handles_non_convex_regions() {
-        // A U-shaped polygon: the notch is outside.
-        let u = [
-            v(0.0, 0.0),
-            v(30.0, 0.0),
-            v(30.0, 30.0),
-            v(20.0, 30.0),
-            v(20.0, 10.0),
-            v(10.0, 10.0),
-            v(10.0, 30.0),
-            v(0.0, 30.0),
-        ];
-        assert!(point_in_polygon(&u, v(5.0, 20.0)));
-        assert!(!point_in_polygon(&u, v(15.0, 20.0)));
-        assert!(point_in_polygon(&u, v(15.0, 5.0)));
-        assert!(point_in_polygon(&u, v(10.0, 20.0)), "boundary counts as inside");
     }
 }
