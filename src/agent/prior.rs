@@ -130,51 +130,54 @@ impl Prior {
         let o = &self.objects[index(rng, self.objects.len())];
         let x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin).clamp(0.0, self.width);
         let (y, side) = match self.y {
+            // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely loops.
             PriorY::Gaussian => {
-                // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely
-                // loops.
-                let mut y = None;
-                for _ in 0..64 {
-                    let v = o.y_centre + self.y_sd * std_normal(rng);
-                    if v > 0.0 && v < self.height {
-                        y = Some(v);
-                        break;
-                    }
-                }
+                let y = self.within_height(rng, |r| o.y_centre + self.y_sd * std_normal(r));
                 (y.unwrap_or_else(|| uniform(rng, 0.0, self.height)), 0.0)
             }
-            PriorY::AboveBelow => {
+            PriorY::AboveBelow | PriorY::Edge => {
                 let (below, above) = (o.y_min.clamp(0.0, self.height), o.y_max.clamp(0.0, self.height));
-                let go_above = rng.random::<f64>() < 0.5;
-                if (go_above && above < self.height) || below <= 0.0 {
-                    (uniform(rng, above, self.height), 1.0)
-                } else {
-                    (uniform(rng, 0.0, below), -1.0)
-                }
-            }
-            PriorY::Edge => {
-                let (below, above) = (o.y_min.clamp(0.0, self.height), o.y_max.clamp(0.0, self.height));
-                let go_above = (rng.random::<f64>() < 0.5 && above < self.height) || below <= 0.0;
-                let mut y = None;
-                for _ in 0..64 {
-                    let d = libm::fabs(self.y_sd * std_normal(rng));
-                    let v = if go_above { above + d } else { below - d };
-                    if v > 0.0 && v < self.height {
-                        y = Some(v);
-                        break;
-                    }
-                }
-                let y = y.unwrap_or_else(|| {
-                    if go_above {
-                        uniform(rng, above, self.height)
-                    } else {
-                        uniform(rng, 0.0, below)
-                    }
-                });
-                (y, if go_above { 1.0 } else { -1.0 })
+                let up = (rng.random::<f64>() < 0.5 && above < self.height) || below <= 0.0;
+                let edge = match self.y {
+                    PriorY::Edge => self.within_height(rng, |r| {
+                        let d = libm::fabs(self.y_sd * std_normal(r));
+                        if up {
+                            above + d
+                        } else {
+                            below - d
+                        }
+                    }),
+                    _ => None,
+                };
+                let y =
+                    edge.unwrap_or_else(
+                        || if up { uniform(rng, above, self.height) } else { uniform(rng, 0.0, below) },
+                    );
+                (y, if up { 1.0 } else { -1.0 })
             }
         };
         (x, y, side)
+    }
+
+    /// The first of at most 64 draws that falls strictly inside the scene's height.
+    fn within_height(&self, rng: &mut ChaCha8Rng, mut draw: impl FnMut(&mut ChaCha8Rng) -> f64) -> Option<f64> {
+        (0..64).map(|_| draw(rng)).find(|&v| v > 0.0 && v < self.height)
+    }
+
+    /// One point, slid away from its object while it collides (with `slide_step`), if that
+    /// makes it a valid placement of `tool`.
+    fn place(&self, rng: &mut ChaCha8Rng, checker: &PlacementChecker, tool: &str) -> Option<(f64, f64)> {
+        let (x, mut y, side) = self.sample_point_side(rng);
+        let step = if self.slide_step > 0.0 { side * self.slide_step } else { 0.0 };
+        loop {
+            if checker.check(tool, x, y).is_ok() {
+                return Some((x, y));
+            }
+            y += step;
+            if step == 0.0 || !(y > 0.0 && y < self.height) {
+                return None;
+            }
+        }
     }
 
     /// Is `x` within the prior's reach of some movable object?
@@ -211,31 +214,12 @@ impl Proposer {
         tool: &str,
         tries: usize,
     ) -> Option<(f64, f64)> {
-        for _ in 0..tries {
-            let (x, mut y, side) = match self {
-                Proposer::Prior(p) => p.sample_point_side(rng),
-                Proposer::Uniform { .. } => {
-                    let (x, y) = self.sample_point(rng);
-                    (x, y, 0.0)
-                }
-            };
-            if checker.check(tool, x, y).is_ok() {
-                return Some((x, y));
+        (0..tries).find_map(|_| match self {
+            Proposer::Prior(p) => p.place(rng, checker, tool),
+            Proposer::Uniform { .. } => {
+                let (x, y) = self.sample_point(rng);
+                checker.check(tool, x, y).is_ok().then_some((x, y))
             }
-            if let Proposer::Prior(p) = self {
-                if p.slide_step > 0.0 && side != 0.0 {
-                    loop {
-                        y += side * p.slide_step;
-                        if !(y > 0.0 && y < p.height) {
-                            break;
-                        }
-                        if checker.check(tool, x, y).is_ok() {
-                            return Some((x, y));
-                        }
-                    }
-                }
-            }
-        }
-        None
+        })
     }
 }
