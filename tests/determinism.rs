@@ -2,21 +2,10 @@
 //! list of placements are stored (tests/fixtures/digests.json) and the wasm build reproduces
 //! them (tests/wasm_digests.rs).
 
-use serde::Deserialize;
+mod common;
+
 use vtools::simulate::{simulate_recorded, Action};
 use vtools::{catalog, PhysicsConfig};
-
-#[derive(Deserialize)]
-struct Digest {
-    level: String,
-    tool: String,
-    x: f64,
-    y: f64,
-    every: u32,
-    status: String,
-    steps: u32,
-    digest: String,
-}
 
 #[test]
 fn same_run_twice_same_digest() {
@@ -35,21 +24,9 @@ fn same_run_twice_same_digest() {
 
 #[test]
 fn stored_digests_reproduce_natively() {
-    let fixtures: Vec<Digest> = serde_json::from_str(include_str!("fixtures/digests.json")).unwrap();
-    assert!(fixtures.len() >= 8);
-    let cfg = PhysicsConfig::default();
-    for f in fixtures {
-        let level = catalog::load(&f.level).unwrap();
-        let (o, t) = simulate_recorded(&level, Some(&Action::new(f.tool.clone(), f.x, f.y)), &cfg, f.every);
-        let status = serde_json::to_value(&o.status).unwrap()["status"].as_str().unwrap().to_string();
-        assert_eq!(
-            (status, o.steps, t.digest()),
-            (f.status.clone(), f.steps, f.digest.clone()),
-            "{} {} ({}, {})",
-            f.level,
-            f.tool,
-            f.x,
-            f.y
-        );
+    let replayed = common::replay_stored_digests();
+    assert!(replayed.len() >= 8);
+    for r in replayed {
+        assert_eq!(r.computed, r.stored, "{}", r.placement);
     }
 }
