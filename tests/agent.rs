@@ -456,3 +456,35 @@ fn edge_prior_with_sliding_settles_tools_just_clear_of_objects() {
         "sliding puts tools under the blocker: {with} vs {without} of 300"
     );
 }
+
+/// `prior_clearance` moves a drawn point so the tool lies wholly on its side of the object
+/// and inside the scene, that many px clear: on Prevention_A the tall tool drawn just under
+/// the blocker lands flush under it (top at 397, where the authors' model's placements sit
+/// and where the level is solved), one drawn on the blocker lands flush on top (bottom at
+/// 493); without clearance neither height is ever drawn.
+#[test]
+fn clearance_puts_tools_flush_against_their_object() {
+    let physics = PhysicsConfig::default();
+    let level = catalog::load("Prevention_A").unwrap();
+    let checker = PlacementChecker::new(&level);
+    let count = |clearance: f64| {
+        let prior = Prior::new(&level, &physics, 20.0, PriorY::Gaussian, 200.0).unwrap().with_clearance(clearance);
+        let p = Proposer::Prior(prior);
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (mut under, mut over) = (0, 0);
+        for _ in 0..600 {
+            let (x, y) = p.sample_valid(&mut rng, &checker, "obj1", 1000).unwrap();
+            assert!(checker.check("obj1", x, y).is_ok());
+            if clearance > 0.0 {
+                // obj1 spans y - 40 .. y + 40: inside the scene, `clearance` px from its edges.
+                assert!(y - 40.0 >= clearance - 1e-9 && y + 40.0 <= 600.0 - clearance + 1e-9, "y = {y}");
+            }
+            under += ((y - 357.0).abs() < 1e-6 && (445.0..=515.0).contains(&x)) as usize;
+            over += ((y - 533.0).abs() < 1e-6 && (445.0..=515.0).contains(&x)) as usize;
+        }
+        (under, over)
+    };
+    let (under, over) = count(3.0);
+    assert!(under >= 15 && over >= 15, "flush under / on the blocker: {under} / {over} of 600");
+    assert_eq!(count(0.0), (0, 0));
+}

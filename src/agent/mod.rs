@@ -98,10 +98,14 @@ pub struct AgentConfig {
     /// Prior: a colliding point drawn above (below) an object slides up (down) in steps of
     /// this many px until valid, before it is resampled; 0 resamples at once.
     pub prior_slide_step: f64,
+    /// Prior: a drawn point is moved so the tool lies wholly above (below) its object and
+    /// inside the scene, this many px clear; 0 leaves points as drawn (see `Prior::clearance`).
+    pub prior_clearance: f64,
     /// Samples drawn at most to find one valid placement.
     pub max_resample: usize,
     /// Policy start: every tool's mean (px) and sd (px), uniform tool weights.
     pub policy_mean: [f64; 2],
+
     pub policy_sd: f64,
     /// Bounds kept on the policy's sds (px).
     pub policy_sd_min: f64,
@@ -209,9 +213,10 @@ impl Default for AgentConfig {
             natural_gradient: false,
             n_init_per_tool: 3,
             prior_x_margin: 20.0,
-            prior_y: PriorY::AboveBelow,
+            prior_y: PriorY::Gaussian,
             prior_y_sd: 200.0,
             prior_slide_step: 0.0,
+            prior_clearance: 3.0,
             max_resample: 1000,
             policy_mean: [300.0, 300.0],
             policy_sd: 100.0,
@@ -257,6 +262,7 @@ impl AgentConfig {
             self.prior_x_margin,
             self.prior_y_sd,
             self.prior_slide_step,
+            self.prior_clearance,
             self.policy_mean[0],
             self.policy_mean[1],
             self.sd_direction,
@@ -268,9 +274,10 @@ impl AgentConfig {
             || self.learning_rate < 0.0
             || self.prior_y_sd <= 0.0
             || self.prior_slide_step < 0.0
+            || self.prior_clearance < 0.0
             || self.reward_min_base <= 0.0
         {
-            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0, prior_slide_step >= 0 and reward_min_base > 0");
+            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0, prior_slide_step >= 0, prior_clearance >= 0 and reward_min_base > 0");
         }
         self.imagination.validate()
     }
@@ -442,7 +449,8 @@ impl Agent {
         let proposer = match model.sampler() {
             Sampler::Prior => Proposer::Prior(
                 Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y, cfg.prior_y_sd)?
-                    .with_slide(cfg.prior_slide_step),
+                    .with_slide(cfg.prior_slide_step)
+                    .with_clearance(cfg.prior_clearance),
             ),
             Sampler::Uniform => Proposer::Uniform { width: level.dims.x, height: level.dims.y },
         };

@@ -70,6 +70,14 @@ pub struct Prior {
     /// at once). Tools then settle just clear of what they hit: in a pit under a bridge,
     /// under a blocker, on a floor.
     pub slide_step: f64,
+    /// With `clearance` > 0 a drawn point is moved so the tool lies wholly on its side of
+    /// the object (below its bottom or above its top) and inside the scene, `clearance` px
+    /// clear of both: samples that would overlap their object land flush against it, in a
+    /// pit under a bridge, under a blocker, on the floor. 0 leaves points as drawn.
+    pub clearance: f64,
+    /// Each tool's bounding box relative to its placement point: (name, [x_min, y_min,
+    /// x_max, y_max]).
+    pub tools: Vec<(String, [f64; 4])>,
 }
 
 impl Prior {
@@ -109,7 +117,34 @@ impl Prior {
         if objects.is_empty() {
             return Err(AgentError::NoMovableObject { level: level.id.clone() });
         }
-        Ok(Prior { objects, width: level.dims.x, height: level.dims.y, x_margin, y, y_sd, slide_step: 0.0 })
+        let tools = level
+            .tools
+            .iter()
+            .map(|t| {
+                let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+                for v in t.polys.iter().flatten() {
+                    b = [b[0].min(v.x), b[1].min(v.y), b[2].max(v.x), b[3].max(v.y)];
+                }
+                (t.name.clone(), b)
+            })
+            .collect();
+        Ok(Prior {
+            objects,
+            width: level.dims.x,
+            height: level.dims.y,
+            x_margin,
+            y,
+            y_sd,
+            slide_step: 0.0,
+            clearance: 0.0,
+            tools,
+        })
+    }
+
+    /// The same prior with a clearance (see [`Prior::clearance`]).
+    pub fn with_clearance(mut self, clearance: f64) -> Prior {
+        self.clearance = clearance;
+        self
     }
 
     /// The same prior with sliding (see [`Prior::slide_step`]).
@@ -127,7 +162,14 @@ impl Prior {
     /// One candidate point and the side of its object it was drawn on: 1 above, -1 below,
     /// 0 neither (`gaussian`).
     pub fn sample_point_side(&self, rng: &mut ChaCha8Rng) -> (f64, f64, f64) {
-        let o = &self.objects[index(rng, self.objects.len())];
+        let (x, y, side, _) = self.sample_point_object(rng);
+        (x, y, side)
+    }
+
+    /// [`Self::sample_point_side`] and the index of the object drawn.
+    fn sample_point_object(&self, rng: &mut ChaCha8Rng) -> (f64, f64, f64, usize) {
+        let oi = index(rng, self.objects.len());
+        let o = &self.objects[oi];
         let x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin).clamp(0.0, self.width);
         let (y, side) = match self.y {
             // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely loops.
@@ -156,7 +198,18 @@ impl Prior {
                 (y, if up { 1.0 } else { -1.0 })
             }
         };
-        (x, y, side)
+        (x, y, side, oi)
+    }
+
+    /// Moves (x, y) so that `tool` clears object `oi` on `side` (0: the side of its centre
+    /// the point is on) and stays inside the scene, by `clearance` px.
+    fn clear(&self, tool: &str, oi: usize, side: f64, x: f64, y: f64) -> (f64, f64) {
+        let Some((_, b)) = self.tools.iter().find(|(n, _)| n == tool) else { return (x, y) };
+        let (c, o) = (self.clearance, &self.objects[oi]);
+        let below = if side == 0.0 { y < o.y_centre } else { side < 0.0 };
+        let y = if below { y.min(o.y_min - c - b[3]) } else { y.max(o.y_max + c - b[1]) };
+        let clamp = |v: f64, lo: f64, hi: f64| if lo <= hi { v.clamp(lo, hi) } else { v };
+        (clamp(x, c - b[0], self.width - c - b[2]), clamp(y, c - b[1], self.height - c - b[3]))
     }
 
     /// The first of at most 64 draws that falls strictly inside the scene's height.
@@ -167,7 +220,8 @@ impl Prior {
     /// One point, slid away from its object while it collides (with `slide_step`), if that
     /// makes it a valid placement of `tool`.
     fn place(&self, rng: &mut ChaCha8Rng, checker: &PlacementChecker, tool: &str) -> Option<(f64, f64)> {
-        let (x, mut y, side) = self.sample_point_side(rng);
+        let (x, y, side, oi) = self.sample_point_object(rng);
+        let (x, mut y) = if self.clearance > 0.0 { self.clear(tool, oi, side, x, y) } else { (x, y) };
         let step = if self.slide_step > 0.0 { side * self.slide_step } else { 0.0 };
         loop {
             if checker.check(tool, x, y).is_ok() {
