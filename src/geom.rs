@@ -240,20 +240,23 @@ impl Shape {
 
     pub fn aabb(&self) -> (Vec2, Vec2) {
         match self {
-            Shape::Polygon(p) => {
-                let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
-                let mut hi = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
-                for v in p {
-                    lo = Vec2::new(lo.x.min(v.x), lo.y.min(v.y));
-                    hi = Vec2::new(hi.x.max(v.x), hi.y.max(v.y));
-                }
-                (lo, hi)
-            }
+            Shape::Polygon(p) => points_aabb(p),
             Shape::Circle { center, radius } => {
                 (Vec2::new(center.x - radius, center.y - radius), Vec2::new(center.x + radius, center.y + radius))
             }
         }
     }
+}
+
+/// The axis-aligned bounding box (lo, hi) of some points.
+pub fn points_aabb<'a>(points: impl IntoIterator<Item = &'a Vec2>) -> (Vec2, Vec2) {
+    let mut lo = Vec2::new(f64::INFINITY, f64::INFINITY);
+    let mut hi = Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for v in points {
+        lo = Vec2::new(lo.x.min(v.x), lo.y.min(v.y));
+        hi = Vec2::new(hi.x.max(v.x), hi.y.max(v.y));
+    }
+    (lo, hi)
 }
 
 /// Point in a convex polygon, boundary included.

@@ -105,7 +105,6 @@ pub struct AgentConfig {
     pub max_resample: usize,
     /// Policy start: every tool's mean (px) and sd (px), uniform tool weights.
     pub policy_mean: [f64; 2],
-
     pub policy_sd: f64,
     /// Bounds kept on the policy's sds (px).
     pub policy_sd_min: f64,

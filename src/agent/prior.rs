@@ -11,6 +11,7 @@
 //! arithmetic, so native and wasm builds propose the same placements.
 
 use super::AgentError;
+use crate::geom::{self, Vec2};
 use crate::level::Level;
 use crate::noise::std_normal;
 use crate::placement::PlacementChecker;
@@ -75,9 +76,8 @@ pub struct Prior {
     /// clear of both: samples that would overlap their object land flush against it, in a
     /// pit under a bridge, under a blocker, on the floor. 0 leaves points as drawn.
     pub clearance: f64,
-    /// Each tool's bounding box relative to its placement point: (name, [x_min, y_min,
-    /// x_max, y_max]).
-    pub tools: Vec<(String, [f64; 4])>,
+    /// Each tool's bounding box (lo, hi) relative to its placement point, by name.
+    pub tools: Vec<(String, (Vec2, Vec2))>,
 }
 
 impl Prior {
@@ -117,17 +117,7 @@ impl Prior {
         if objects.is_empty() {
             return Err(AgentError::NoMovableObject { level: level.id.clone() });
         }
-        let tools = level
-            .tools
-            .iter()
-            .map(|t| {
-                let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-                for v in t.polys.iter().flatten() {
-                    b = [b[0].min(v.x), b[1].min(v.y), b[2].max(v.x), b[3].max(v.y)];
-                }
-                (t.name.clone(), b)
-            })
-            .collect();
+        let tools = level.tools.iter().map(|t| (t.name.clone(), geom::points_aabb(t.polys.iter().flatten()))).collect();
         Ok(Prior {
             objects,
             width: level.dims.x,
@@ -204,12 +194,12 @@ impl Prior {
     /// Moves (x, y) so that `tool` clears object `oi` on `side` (0: the side of its centre
     /// the point is on) and stays inside the scene, by `clearance` px.
     fn clear(&self, tool: &str, oi: usize, side: f64, x: f64, y: f64) -> (f64, f64) {
-        let Some((_, b)) = self.tools.iter().find(|(n, _)| n == tool) else { return (x, y) };
+        let Some((_, (lo, hi))) = self.tools.iter().find(|(n, _)| n == tool) else { return (x, y) };
         let (c, o) = (self.clearance, &self.objects[oi]);
         let below = if side == 0.0 { y < o.y_centre } else { side < 0.0 };
-        let y = if below { y.min(o.y_min - c - b[3]) } else { y.max(o.y_max + c - b[1]) };
+        let y = if below { y.min(o.y_min - c - hi.y) } else { y.max(o.y_max + c - lo.y) };
         let clamp = |v: f64, lo: f64, hi: f64| if lo <= hi { v.clamp(lo, hi) } else { v };
-        (clamp(x, c - b[0], self.width - c - b[2]), clamp(y, c - b[1], self.height - c - b[3]))
+        (clamp(x, c - lo.x, self.width - c - hi.x), clamp(y, c - lo.y, self.height - c - hi.y))
     }
 
     /// The first of at most 64 draws that falls strictly inside the scene's height.
