@@ -10,6 +10,24 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use vtools::{catalog, data, simulate, PhysicsConfig};
 
+/// The error `out!` reports when stdout is closed early (`vtools agent Basic | head`): the
+/// reader has what it wanted, so `main` exits quietly instead of panicking as `println!` does.
+const STDOUT_CLOSED: &str = "stdout closed";
+
+/// `println!` that returns an error from the enclosing function when stdout fails.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*).map_err(|e| {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                STDOUT_CLOSED.to_string()
+            } else {
+                format!("writing to stdout: {e}")
+            }
+        })?
+    }};
+}
+
 #[derive(Parser)]
 #[command(name = "vtools", version, about = "Virtual Tools: levels, physics, the SSUP model")]
 struct Cli {
@@ -178,6 +196,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     match run(&cli) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e == STDOUT_CLOSED => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("vtools: {e}");
             ExitCode::FAILURE
@@ -190,10 +209,10 @@ fn run(cli: &Cli) -> Result<(), String> {
     match &cli.command {
         Command::Levels { json } => {
             if *json {
-                println!("{}", serde_json::to_string(catalog::ENTRIES).map_err(|e| e.to_string())?);
+                out!("{}", serde_json::to_string(catalog::ENTRIES).map_err(|e| e.to_string())?);
             } else {
                 for e in catalog::ENTRIES {
-                    println!("{:<14} {:<11} {}", e.id, e.group.as_str(), e.pair.unwrap_or("-"));
+                    out!("{:<14} {:<11} {}", e.id, e.group.as_str(), e.pair.unwrap_or("-"));
                 }
             }
         }
@@ -211,13 +230,17 @@ fn run(cli: &Cli) -> Result<(), String> {
                 let checker = vtools::PlacementChecker::new(&lv);
                 let mut sim = simulate::start(&checker, &lv, Some(&action), &cfg, None).map_err(|e| e.to_string())?;
                 let mut step = 0u32;
+                let mut lines = Vec::new();
                 while !sim.is_finished() && step < to {
                     sim.tick_with(|w| {
                         step += 1;
                         if step >= from && step <= to {
-                            println!("{}", serde_json::json!({"step": step, "contacts": w.contacts()}));
+                            lines.push(serde_json::json!({"step": step, "contacts": w.contacts()}));
                         }
                     });
+                    for l in lines.drain(..) {
+                        out!("{l}");
+                    }
                 }
             }
             let (outcome, traj) = simulate::simulate_recorded(&lv, Some(&action), &cfg, *every);
@@ -231,18 +254,18 @@ fn run(cli: &Cli) -> Result<(), String> {
             let doc = serde_json::json!({
                 "level": level, "tool": tool, "x": x, "y": y, "outcome": outcome, "digest": traj.digest(),
             });
-            println!("{doc}");
+            out!("{doc}");
         }
         Command::Replay { placements, json, disagreements } => {
             let rows = data::read_placements(&placements.display().to_string(), &read(placements)?)
                 .map_err(|e| e.to_string())?;
             let rep = vtools::replay::replay(&rows, &cfg).map_err(|e| format!("{}: {e}", placements.display()))?;
-            println!(
+            out!(
                 "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
                 "level", "rows", "agree", "succ->succ", "fail->fail", "robust"
             );
-            let line = |name: &str, a: &vtools::replay::Agreement| {
-                println!(
+            let line = |name: &str, a: &vtools::replay::Agreement| -> Result<(), String> {
+                out!(
                     "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
                     name,
                     a.total,
@@ -250,12 +273,13 @@ fn run(cli: &Cli) -> Result<(), String> {
                     pct(a.success_rate()),
                     pct(a.fail_rate()),
                     pct(a.robust_rate())
-                )
+                );
+                Ok(())
             };
             for (k, a) in &rep.levels {
-                line(k, a);
+                line(k, a)?;
             }
-            line("ALL", &rep.overall);
+            line("ALL", &rep.overall)?;
             if let Some(path) = disagreements {
                 let mut s = String::from("line,ID,Trial,AttemptNum,Tool,PosX,PosY,SuccessPlace,Robust,Ours,Time\n");
                 for d in &rep.disagreements {
@@ -286,7 +310,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                     })
                     .collect();
                 let o = &rep.overall;
-                println!(
+                out!(
                     "{}",
                     serde_json::json!({
                         "total": o.total, "agree": o.agree, "rate": o.rate(), "success_rate": o.success_rate(),
@@ -302,16 +326,16 @@ fn run(cli: &Cli) -> Result<(), String> {
             let start = std::time::Instant::now();
             let now = move || start.elapsed().as_secs_f64() * 1000.0;
             let rep = vtools::bench::bench(&rows, &cfg, &now).map_err(|e| format!("{}: {e}", path.display()))?;
-            println!("{:<14} {:>6} {:>10} {:>12} {:>10}", "level", "n", "median ms", "placements/s", "steps");
+            out!("{:<14} {:>6} {:>10} {:>12} {:>10}", "level", "n", "median ms", "placements/s", "steps");
             for (k, b) in &rep.levels {
-                println!(
+                out!(
                     "{:<14} {:>6} {:>10.2} {:>12.1} {:>10.0}",
                     k, b.placements, b.median_ms, b.placements_per_s, b.mean_steps
                 );
             }
-            println!("{:<14} {:>6} {:>10.2} {:>12.1}", "ALL", rep.placements, rep.median_ms, rep.placements_per_s);
+            out!("{:<14} {:>6} {:>10.2} {:>12.1}", "ALL", rep.placements, rep.median_ms, rep.placements_per_s);
             if *json {
-                println!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
+                out!("{}", serde_json::to_string(&rep).map_err(|e| e.to_string())?);
             }
         }
         Command::Grid { level, step, json, points, guessing } => {
@@ -331,7 +355,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 }
                 let g = vtools::grid::summarize(&lv, &pts);
                 for (tool, t) in &g {
-                    println!("{:<14} {:<5} valid {:>6} solved {:>6} p {:.4}", id, tool, t.valid, t.solved, t.p);
+                    out!("{:<14} {:<5} valid {:>6} solved {:>6} p {:.4}", id, tool, t.valid, t.solved, t.p);
                 }
                 all.insert(id.to_string(), g.into_iter().collect::<BTreeMap<_, _>>());
             }
@@ -347,7 +371,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                     let ours: Vec<(String, String, f64)> =
                         all.iter().flat_map(|(l, m)| m.iter().map(move |(t, g)| (l.clone(), t.clone(), g.p))).collect();
                     let fit = vtools::grid::fit_guessing(&ours, &theirs);
-                    println!(
+                    out!(
                         "guessing: {} level-tool pairs, Pearson r {}, levels solvable there but not here: {}",
                         fit.pairs,
                         fit.pearson_r.map_or("-".into(), |r| format!("{r:.3}")),
@@ -357,7 +381,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 }
             };
             if *json {
-                println!("{}", serde_json::json!({ "step": step, "levels": all, "guessing": fit }));
+                out!("{}", serde_json::json!({ "step": step, "levels": all, "guessing": fit }));
             }
         }
         Command::Compare { model, humans, plot, json, seed, bootstrap } => {
@@ -370,7 +394,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             loop {
                 let e = agent.step();
-                println!("{}", serde_json::to_string(&e).map_err(|e| e.to_string())?);
+                out!("{}", serde_json::to_string(&e).map_err(|e| e.to_string())?);
                 if e.is_terminal() {
                     break;
                 }
@@ -428,7 +452,7 @@ fn eval_cmd(
     let solved = res.runs.iter().filter(|r| r.solved).count();
     let physics_runs = res.sims + res.placements;
     let threads = rayon::current_num_threads();
-    println!(
+    out!(
         "{n} runs ({solved} solved) on {} level(s), {} simulations + {} placements in {secs:.1} s: \
          {:.0} simulations/s, {:.3} s per run ({:.3} thread-s per run on {threads} threads)",
         spec.levels.len(),
@@ -476,12 +500,12 @@ fn compare_cmd(
             cmp.human_only, cmp.model_only
         );
     }
-    println!(
+    out!(
         "{:<14} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}",
         "level", "people", "runs", "human %", "model %", "human n", "model n"
     );
     for (k, s) in &cmp.levels {
-        println!(
+        out!(
             "{:<14} {:>6} {:>6} {:>8} {:>8} {:>8.2} {:>8.2}",
             k,
             s.participants,
@@ -493,19 +517,19 @@ fn compare_cmd(
         );
     }
     let r = |r: Option<f64>| r.map(|r| format!("{r:.3}")).unwrap_or_else(|| "undefined".into());
-    println!("{} levels, {bootstrap} bootstrap resamples (seed {seed}), 95% intervals in brackets", cmp.levels.len());
+    out!("{} levels, {bootstrap} bootstrap resamples (seed {seed}), 95% intervals in brackets", cmp.levels.len());
     for (name, f) in [("accuracy", &cmp.accuracy), ("attempts", &cmp.attempts)] {
-        println!("{name:<9} r {} {}  RMSE {:.3} {}", r(f.r), ci(f.r_ci), f.rmse, ci(f.rmse_ci));
+        out!("{name:<9} r {} {}  RMSE {:.3} {}", r(f.r), ci(f.r_ci), f.rmse, ci(f.rmse_ci));
     }
     let a = &cmp.mean_attempts;
-    println!("mean attempts  human {:.3} {}  model {:.3} {}", a.human, ci(a.human_ci), a.model, ci(a.model_ci));
+    out!("mean attempts  human {:.3} {}  model {:.3} {}", a.human, ci(a.human_ci), a.model, ci(a.model_ci));
     if let Some(dir) = plot {
         for p in vtools::plots::write_all(&cmp, dir).map_err(|e| e.to_string())? {
             eprintln!("compare: wrote {}", p.display());
         }
     }
     if json {
-        println!("{}", serde_json::to_string(&cmp).map_err(|e| e.to_string())?);
+        out!("{}", serde_json::to_string(&cmp).map_err(|e| e.to_string())?);
     }
     Ok(())
 }

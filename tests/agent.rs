@@ -488,3 +488,23 @@ fn clearance_puts_tools_flush_against_their_object() {
     assert!(under >= 15 && over >= 15, "flush under / on the blocker: {under} / {over} of 600");
     assert_eq!(count(0.0), (0, 0));
 }
+
+/// `vtools agent LEVEL | head -1` must end quietly: a reader that stops early is not an
+/// error. The read end is closed before the agent writes, so its first line hits a closed
+/// pipe (`println!` would panic there and exit 101).
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn cli_exits_quietly_when_stdout_closes() {
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vtools"))
+        .args(["agent", "Basic", "--seed", "1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "exit {:?}, stderr: {err}", out.status.code());
+    assert!(!err.contains("panicked"), "{err}");
+}
