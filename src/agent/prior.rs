@@ -96,21 +96,14 @@ impl Prior {
             if shapes.is_empty() {
                 continue;
             }
-            let (mut lo_x, mut lo_y, mut hi_x, mut hi_y) =
-                (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
-            for s in &shapes {
-                let (lo, hi) = s.aabb();
-                lo_x = lo_x.min(lo.x);
-                lo_y = lo_y.min(lo.y);
-                hi_x = hi_x.max(hi.x);
-                hi_y = hi_y.max(hi.y);
-            }
+            let corners: Vec<Vec2> = shapes.iter().flat_map(|s| <[Vec2; 2]>::from(s.aabb())).collect();
+            let (lo, hi) = geom::points_aabb(&corners);
             objects.push(Extent {
                 name: world.name(i).to_string(),
-                x_min: lo_x,
-                x_max: hi_x,
-                y_min: lo_y,
-                y_max: hi_y,
+                x_min: lo.x,
+                x_max: hi.x,
+                y_min: lo.y,
+                y_max: hi.y,
                 y_centre: world.pose(i).y,
             });
         }
