@@ -21,6 +21,7 @@ pub mod bench;
 pub mod catalog;
 pub mod compare;
 pub mod data;
+pub mod fingerprint;
 pub mod geom;
 pub mod goal;
 pub mod grid;

@@ -99,14 +99,21 @@ enum Command {
         #[arg(long, value_name = "CSV")]
         guessing: Option<PathBuf>,
     },
-    /// Compare model runs with human placements (paper's definitions): per-level solve rates
-    /// and placements, Pearson r and RMSE with bootstrap 95% intervals.
+    /// Compare model runs with human placements (paper's definitions: per-level solve rates and
+    /// placements, Pearson r and RMSE with bootstrap 95% intervals) and/or with another model's
+    /// runs (`--reference`: the behavioural fingerprint of both files, level by level).
     Compare {
         #[arg(long, value_name = "CSV")]
         model: PathBuf,
         #[arg(long, value_name = "CSV")]
-        humans: PathBuf,
-        /// Write accuracy.svg, attempts.svg and curves.svg here.
+        humans: Option<PathBuf>,
+        /// Another run file (e.g. the authors' runs): per level, both files' solve rate,
+        /// first-placement solve rate, mean attempts, cumulative curve, exact repeats, whole-number
+        /// y, first-placement tools; across levels r, RMSE and mean |diff| of each.
+        #[arg(long, value_name = "CSV")]
+        reference: Option<PathBuf>,
+        /// Write accuracy.svg, attempts.svg and curves.svg here (with --reference also
+        /// fingerprint.svg).
         #[arg(long, value_name = "DIR")]
         plot: Option<PathBuf>,
         #[arg(long)]
@@ -262,7 +269,12 @@ fn run(cli: &Cli) -> Result<(), String> {
             let rep = vtools::replay::replay(&rows, &cfg).map_err(|e| format!("{}: {e}", placements.display()))?;
             out!(
                 "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
-                "level", "rows", "agree", "succ->succ", "fail->fail", "robust"
+                "level",
+                "rows",
+                "agree",
+                "succ->succ",
+                "fail->fail",
+                "robust"
             );
             let line = |name: &str, a: &vtools::replay::Agreement| -> Result<(), String> {
                 out!(
@@ -330,7 +342,11 @@ fn run(cli: &Cli) -> Result<(), String> {
             for (k, b) in &rep.levels {
                 out!(
                     "{:<14} {:>6} {:>10.2} {:>12.1} {:>10.0}",
-                    k, b.placements, b.median_ms, b.placements_per_s, b.mean_steps
+                    k,
+                    b.placements,
+                    b.median_ms,
+                    b.placements_per_s,
+                    b.mean_steps
                 );
             }
             out!("{:<14} {:>6} {:>10.2} {:>12.1}", "ALL", rep.placements, rep.median_ms, rep.placements_per_s);
@@ -384,8 +400,17 @@ fn run(cli: &Cli) -> Result<(), String> {
                 out!("{}", serde_json::json!({ "step": step, "levels": all, "guessing": fit }));
             }
         }
-        Command::Compare { model, humans, plot, json, seed, bootstrap } => {
-            compare_cmd(model, humans, plot.as_deref(), *json, *seed, *bootstrap)?;
+        Command::Compare { model, humans, reference, plot, json, seed, bootstrap } => {
+            if humans.is_none() && reference.is_none() {
+                return Err("compare: give --humans CSV (human data), --reference CSV (another model's runs) or both"
+                    .to_string());
+            }
+            if let Some(h) = humans {
+                compare_cmd(model, h, plot.as_deref(), *json, *seed, *bootstrap)?;
+            }
+            if let Some(r) = reference {
+                compare_models_cmd(model, r, plot.as_deref(), *json)?;
+            }
         }
         Command::Agent { level, model, seed, config } => {
             use vtools::agent::{Agent, Model};
@@ -469,6 +494,78 @@ fn ci(c: Option<[f64; 2]>) -> String {
     c.map(|[a, b]| format!("[{a:.3}, {b:.3}]")).unwrap_or_default()
 }
 
+/// Reads a run file, reporting its unreadable lines (skipped) on stderr.
+fn read_runs(path: &Path) -> Result<Vec<data::ModelRow>, String> {
+    let name = path.display().to_string();
+    let (rows, skipped) = data::read_model_rows(&name, &read(path)?, true).map_err(|e| e.to_string())?;
+    if !skipped.is_empty() {
+        eprintln!("compare: skipped {} unreadable line(s) of {name}", skipped.len());
+    }
+    Ok(rows)
+}
+
+fn compare_models_cmd(model: &Path, reference: &Path, plot: Option<&Path>, json: bool) -> Result<(), String> {
+    use vtools::fingerprint;
+    let cmp = fingerprint::compare_models(&read_runs(model)?, &read_runs(reference)?);
+    if cmp.levels.is_empty() {
+        return Err(format!("no level is in both {} and {}", model.display(), reference.display()));
+    }
+    if !cmp.model_only.is_empty() || !cmp.reference_only.is_empty() {
+        eprintln!(
+            "compare: levels left out (not in both files): model only {:?}, reference only {:?}",
+            cmp.model_only, cmp.reference_only
+        );
+    }
+    out!("model: {}; reference: {} (each cell: model / reference)", model.display(), reference.display());
+    out!(
+        "{:<14} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11}",
+        "level",
+        "solve",
+        "first",
+        "attempts",
+        "repeat",
+        "whole y 1st",
+        "same spot 2",
+        "first tools"
+    );
+    let pair = |a: f64, b: f64| format!("{a:.2}/{b:.2}");
+    for (k, [m, r]) in &cmp.levels {
+        let tools = |p: &fingerprint::LevelPrint| {
+            p.first_tools.values().map(|v| format!("{:.0}", 100.0 * v)).collect::<Vec<_>>().join(":")
+        };
+        out!(
+            "{:<14} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11}",
+            k,
+            pair(m.solve, r.solve),
+            pair(m.first, r.first),
+            format!("{:.2}/{:.2}", m.attempts, r.attempts),
+            pair(m.repeat, r.repeat),
+            pair(m.whole_y_first, r.whole_y_first),
+            pair(m.same_spot_second, r.same_spot_second),
+            format!("{}/{}", tools(m), tools(r)),
+        );
+    }
+    out!("{:<17} {:>8} {:>8} {:>8} {:>17}", "across levels", "r", "RMSE", "mean|d|", "means");
+    for (name, f) in &cmp.fits {
+        let r = f.r.map(|r| format!("{r:.3}")).unwrap_or_else(|| "undefined".into());
+        out!(
+            "{name:<17} {r:>8} {:>8.3} {:>8.3} {:>17}",
+            f.rmse,
+            f.mad,
+            format!("{:.3} / {:.3}", f.model_mean, f.reference_mean)
+        );
+    }
+    out!("repeats among all placements: {:.3} / {:.3}", cmp.repeat_pooled[0], cmp.repeat_pooled[1]);
+    if let Some(dir) = plot {
+        let p = vtools::plots::write_fingerprint(&cmp, dir).map_err(|e| e.to_string())?;
+        eprintln!("compare: wrote {}", p.display());
+    }
+    if json {
+        out!("{}", serde_json::to_string(&cmp).map_err(|e| e.to_string())?);
+    }
+    Ok(())
+}
+
 fn compare_cmd(
     model: &Path,
     humans: &Path,
@@ -502,7 +599,13 @@ fn compare_cmd(
     }
     out!(
         "{:<14} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8}",
-        "level", "people", "runs", "human %", "model %", "human n", "model n"
+        "level",
+        "people",
+        "runs",
+        "human %",
+        "model %",
+        "human n",
+        "model n"
     );
     for (k, s) in &cmp.levels {
         out!(

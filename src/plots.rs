@@ -3,6 +3,7 @@
 //! cumulative solution curves. Native only: plotters is not a wasm dependency.
 
 use crate::compare::{Comparison, CURVE_LEN};
+use crate::fingerprint::ModelComparison;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -36,35 +37,71 @@ fn err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> PlotError + '_ {
     move |e| PlotError { path: path.display().to_string(), message: e.to_string() }
 }
 
+/// `fingerprint.svg` in `dir`: model against reference, one labelled point per level, for the
+/// solve rate, the first-placement solve rate, mean attempts and the share of exact repeats.
+pub fn write_fingerprint(cmp: &ModelComparison, dir: &Path) -> Result<PathBuf, PlotError> {
+    std::fs::create_dir_all(dir).map_err(|e| PlotError { path: dir.display().to_string(), message: e.to_string() })?;
+    let path = dir.join("fingerprint.svg");
+    let e = err(&path);
+    let root = SVGBackend::new(&path, (1280, 1280)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let cells = root.split_evenly((2, 2));
+    type Get = fn(&crate::fingerprint::LevelPrint) -> f64;
+    let stats: [(&str, Get, f64); 4] = [
+        ("solve", |p| p.solve, 1.0),
+        ("first", |p| p.first, 1.0),
+        ("attempts", |p| p.attempts, 10.0),
+        ("repeat", |p| p.repeat, 1.0),
+    ];
+    for ((name, get, max), cell) in stats.iter().zip(&cells) {
+        let pts: Vec<_> = cmp.levels.iter().map(|(k, [m, r])| (k.as_str(), get(r), get(m))).collect();
+        let title = match cmp.fits.get(*name).and_then(|f| f.r) {
+            Some(r) => format!("{name}: r = {r:.2}"),
+            None => format!("{name}: r undefined"),
+        };
+        scatter_on(cell, &e, &title, "reference", "model", *max, &pts)?;
+    }
+    root.present().map_err(&e)?;
+    drop(root);
+    Ok(dir.join("fingerprint.svg"))
+}
+
 fn scatter(path: &Path, title: &str, xd: &str, yd: &str, max: f64, pts: &[(&str, f64, f64)]) -> Result<(), PlotError> {
     let e = err(path);
     let root = SVGBackend::new(path, (640, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(&e)?;
-    let mut chart = ChartBuilder::on(&root)
+    scatter_on(&root, &e, title, xd, yd, max, pts)?;
+    root.present().map_err(&e)
+}
+
+fn scatter_on<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    e: &impl Fn(DrawingAreaErrorKind<DB::ErrorType>) -> PlotError,
+    title: &str,
+    xd: &str,
+    yd: &str,
+    max: f64,
+    pts: &[(&str, f64, f64)],
+) -> Result<(), PlotError> {
+    let fmt = |v: &f64| if max <= 1.0 { format!("{v:.1}") } else { format!("{v:.0}") };
+    let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 24))
         .margin(20)
         .margin_right(70)
         .x_label_area_size(45)
         .y_label_area_size(55)
         .build_cartesian_2d(0.0..max, 0.0..max)
-        .map_err(&e)?;
-    chart
-        .configure_mesh()
-        .x_desc(xd)
-        .y_desc(yd)
-        .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()
-        .map_err(&e)?;
-    chart.draw_series(LineSeries::new([(0.0, 0.0), (max, max)], BLACK.mix(0.4))).map_err(&e)?;
+        .map_err(e)?;
+    chart.configure_mesh().x_desc(xd).y_desc(yd).x_label_formatter(&fmt).y_label_formatter(&fmt).draw().map_err(e)?;
+    chart.draw_series(LineSeries::new([(0.0, 0.0), (max, max)], BLACK.mix(0.4))).map_err(e)?;
     chart
         .draw_series(pts.iter().map(|&(name, x, y)| {
             EmptyElement::at((x, y))
                 + Circle::new((0, 0), 4, BLUE.filled())
                 + Text::new(name.to_string(), (5, -12), ("sans-serif", 11))
         }))
-        .map_err(&e)?;
-    root.present().map_err(&e)
+        .map_err(e)?;
+    Ok(())
 }
 
 fn curves(path: &Path, cmp: &Comparison) -> Result<(), PlotError> {

@@ -1,0 +1,193 @@
+//! `vtools::fingerprint` and `vtools compare --reference`: hand-computed statistics on tiny
+//! files, and the authors' own run files against the numbers measured from them (the SSUP v2
+//! issue's oracle, cross-checked with `shared/tools/fingerprint.py`).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use vtools::data::read_model_rows;
+use vtools::fingerprint::{compare_models, fingerprint, LevelPrint};
+
+const HEADER: &str = "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\n";
+
+fn rows(text: &str) -> Vec<vtools::data::ModelRow> {
+    read_model_rows("t.csv", text, false).unwrap().0
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+#[test]
+fn hand_computed_fingerprint() {
+    // Run 0: solved at 3; its 3rd placement repeats the 1st exactly; the 2nd takes the 1st's
+    // spot with another tool. Run 1: unsolved (11 placements), all at whole-number y, no
+    // repeats (each placement differs in x). Run 2: solved at once.
+    let mut t = String::from(HEADER);
+    t += "A,0,0,3,obj1,10.5,20.0\nA,0,1,3,obj2,10.5,20.0\nA,0,2,3,obj1,10.5,20.0\n";
+    for k in 0..11 {
+        t += &format!("A,1,{k},11,obj3,{},48.0\n", 100 + k);
+    }
+    t += "A,2,0,1,obj2,300.25,400.5\n";
+    let fp = fingerprint(&rows(&t));
+    let a: &LevelPrint = &fp["A"];
+    assert_eq!((a.runs, a.placements), (3, 15));
+    assert!(close(a.solve, 2.0 / 3.0, 1e-12) && close(a.first, 1.0 / 3.0, 1e-12));
+    // min(3, 10), min(11, 10), 1.
+    assert!(close(a.attempts, 14.0 / 3.0, 1e-12));
+    assert_eq!(a.curve[..4], [1.0 / 3.0, 1.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0]);
+    assert!(close(a.repeat, 1.0 / 15.0, 1e-12) && close(a.repeat_runs, 1.0 / 3.0, 1e-12));
+    // Whole-number y: 3 + 11 of 15 placements; first placements: runs 0 and 1.
+    assert!(close(a.whole_y, 14.0 / 15.0, 1e-12) && close(a.whole_y_first, 2.0 / 3.0, 1e-12));
+    // Runs with a second placement: 0 and 1; only run 0 stays on the spot with another tool.
+    assert!(close(a.same_spot_second, 0.5, 1e-12));
+    let tools: Vec<(&str, f64)> = a.first_tools.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    assert_eq!(tools.len(), 3);
+    assert!(tools.iter().all(|(_, v)| close(*v, 1.0 / 3.0, 1e-12)), "{tools:?}");
+}
+
+#[test]
+fn comparison_of_a_file_with_itself_is_perfect_and_levels_must_match() {
+    let mut t = String::from(HEADER);
+    for (lv, total) in [("A", 1), ("A", 4), ("B", 11), ("B", 2), ("C", 3)] {
+        let idx = t.lines().filter(|l| l.starts_with(lv)).count();
+        for k in 0..total.min(11) {
+            t += &format!("{lv},{idx},{k},{total},obj1,{}.5,{}.25\n", k * 7 + idx, k * 3 + 1);
+        }
+    }
+    let r = rows(&t);
+    let c = compare_models(&r, &r);
+    assert_eq!(c.levels.len(), 3);
+    for (name, f) in &c.fits {
+        assert_eq!(f.mad, 0.0, "{name}");
+        assert_eq!(f.rmse, 0.0, "{name}");
+    }
+    assert!(close(c.fits["solve"].r.unwrap(), 1.0, 1e-12));
+    let only_a: Vec<_> = r.iter().filter(|x| x.trial == "A").cloned().collect();
+    let c = compare_models(&only_a, &r);
+    assert_eq!(c.levels.keys().collect::<Vec<_>>(), ["A"]);
+    assert_eq!(c.reference_only, ["B", "C"]);
+    // One level: no correlation.
+    assert_eq!(c.fits["solve"].r, None);
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
+}
+
+fn authors(name: &str) -> Vec<vtools::data::ModelRow> {
+    let text = std::fs::read_to_string(data(name)).unwrap();
+    read_model_rows(name, &text, false).unwrap().0
+}
+
+#[test]
+fn the_authors_runs_as_the_issue_measured_them() {
+    let (full, nosim, noupd, noprior) = (
+        fingerprint(&authors("ssup_full.csv")),
+        fingerprint(&authors("ablations_pri_mem.csv")),
+        fingerprint(&authors("ablations_pri_phys.csv")),
+        fingerprint(&authors("ablations_phys_mem.csv")),
+    );
+    for f in [&full, &nosim, &noupd, &noprior] {
+        assert_eq!(f.len(), 20);
+        // 250 runs per level; Bridge has 260 in every published file.
+        assert!(f.iter().all(|(k, l)| l.runs == if k == "Bridge" { 260 } else { 250 }));
+    }
+    // First-placement solve rates, full / no-sim / no-update (two decimals, as the issue).
+    let firsts = [
+        ("Basic", 0.55, 0.64, 0.55),
+        ("Bridge", 0.42, 0.41, 0.21),
+        ("Catapult", 0.18, 0.11, 0.04),
+        ("Chaining", 0.18, 0.14, 0.06),
+        ("Falling_A", 0.98, 0.97, 0.29),
+        ("Falling_B", 0.25, 0.21, 0.02),
+        ("Gap", 0.74, 0.69, 0.39),
+        ("Prevention_A", 0.24, 0.21, 0.06),
+        ("Prevention_B", 0.29, 0.26, 0.06),
+        ("SeeSaw", 0.17, 0.11, 0.07),
+        ("Table_A", 0.42, 0.40, 0.25),
+        ("Towers_A", 0.97, 0.96, 0.84),
+        ("Unbox", 0.78, 0.65, 0.39),
+        ("Unsupport", 0.40, 0.32, 0.12),
+    ];
+    for (lv, a, b, c) in firsts {
+        for (f, want) in [(&full, a), (&nosim, b), (&noupd, c)] {
+            assert!(close(f[lv].first, want, 0.005), "{lv}: {} vs {want}", f[lv].first);
+        }
+    }
+    let mean = |f: &std::collections::BTreeMap<String, LevelPrint>, g: fn(&LevelPrint) -> f64| {
+        f.values().map(g).sum::<f64>() / f.len() as f64
+    };
+    assert!(close(mean(&full, |l| l.first), 0.422, 0.0005));
+    assert!(close(mean(&nosim, |l| l.first), 0.393, 0.0005));
+    assert!(close(mean(&noupd, |l| l.first), 0.232, 0.0005));
+    assert!(close(mean(&noprior, |l| l.first), 0.295, 0.0005));
+    assert!(close(mean(&full, |l| l.attempts), 4.241, 0.0005));
+    // Exact repeats: 16.2% of the full model's placements, 24.7% of its runs (mean over levels
+    // 0.246); runs with one: Chaining 66%, Table_B 74%, Towers_B 59%, Bridge 37%.
+    let c = compare_models(&authors("ssup_full.csv"), &authors("ablations_pri_phys.csv"));
+    assert!(close(c.repeat_pooled[0], 0.162, 0.0005), "{:?}", c.repeat_pooled);
+    assert_eq!(c.repeat_pooled[1], 0.0, "the no-update model never repeats");
+    assert!(close(mean(&full, |l| l.repeat_runs), 0.246, 0.001));
+    for (lv, want) in [("Chaining", 0.66), ("Table_B", 0.74), ("Towers_B", 0.59), ("Bridge", 0.37)] {
+        assert!(close(full[lv].repeat_runs, want, 0.005), "{lv} {}", full[lv].repeat_runs);
+    }
+    let pooled = |n: &str| {
+        let c = compare_models(&authors(n), &authors(n));
+        c.repeat_pooled[0]
+    };
+    assert!(close(pooled("ablations_pri_mem.csv"), 0.360, 0.0005));
+    assert!(close(pooled("ablations_phys_mem.csv"), 0.198, 0.0005));
+    // Whole-number y of first placements: Bridge, SeeSaw, Table_A.
+    for (f, want) in [(&full, [0.82, 0.74, 0.60]), (&nosim, [0.77, 0.73, 0.56]), (&noupd, [0.46, 0.40, 0.33])] {
+        for (lv, w) in ["Bridge", "SeeSaw", "Table_A"].iter().zip(want) {
+            assert!(close(f[*lv].whole_y_first, w, 0.005), "{lv} {} vs {w}", f[*lv].whole_y_first);
+        }
+    }
+    assert!(noprior.values().all(|l| l.whole_y_first == 0.0), "uniform proposals never land on whole numbers");
+    // The second placement takes the first one's spot with another tool: Bridge, Chaining 46%.
+    for lv in ["Bridge", "Chaining"] {
+        assert!(close(full[lv].same_spot_second, 0.46, 0.01), "{lv} {}", full[lv].same_spot_second);
+    }
+}
+
+#[test]
+fn no_sim_against_full_agrees_with_the_independent_script() {
+    // shared/tools/fingerprint.py ablations_pri_mem.csv ssup_full.csv: solve_r 0.90518,
+    // first_r 0.98881, first_mad 0.041577, solve means 0.5873 / 0.77366.
+    let c = compare_models(&authors("ablations_pri_mem.csv"), &authors("ssup_full.csv"));
+    assert_eq!(c.levels.len(), 20);
+    assert!(close(c.fits["solve"].r.unwrap(), 0.90518, 1e-5));
+    assert!(close(c.fits["first"].r.unwrap(), 0.98881, 1e-5));
+    assert!(close(c.fits["first"].mad, 0.041577, 1e-6));
+    assert!(close(c.fits["solve"].model_mean, 0.5873, 1e-4) && close(c.fits["solve"].reference_mean, 0.77366, 1e-5));
+}
+
+fn cli(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_vtools")).args(args).output().unwrap();
+    (out.status.success(), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
+}
+
+#[test]
+fn cli_reference_table_json_and_plot() {
+    let dir = std::env::temp_dir().join(format!("vtools-fingerprint-{}", std::process::id()));
+    let (m, r) = (data("ablations_pri_phys.csv"), data("ssup_full.csv"));
+    let args = ["compare", "--model", m.to_str().unwrap(), "--reference", r.to_str().unwrap()];
+    let (ok, out, err) = cli(&[&args[..], &["--json", "--plot", dir.to_str().unwrap()]].concat());
+    assert!(ok, "{err}");
+    // The table's Falling_A row: first placements 0.29 / 0.98.
+    let row = out.lines().find(|l| l.starts_with("Falling_A")).unwrap();
+    assert!(row.contains("0.29/0.98"), "{row}");
+    assert!(out.contains("repeats among all placements: 0.000 / 0.162"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!(v["levels"].as_object().unwrap().len(), 20);
+    for k in ["solve", "first", "attempts", "curve", "repeat", "whole_y_first", "first_tools", "same_spot_second"] {
+        assert!(v["fits"][k]["rmse"].is_number(), "{k}");
+    }
+    assert!(close(v["fits"]["first"]["reference_mean"].as_f64().unwrap(), 0.422, 0.0005));
+    let svg = std::fs::read_to_string(dir.join("fingerprint.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("Falling_A") && svg.contains("first: r ="));
+    std::fs::remove_dir_all(&dir).unwrap();
+    // Neither --humans nor --reference: a usage error naming them.
+    let (ok, _, err) = cli(&["compare", "--model", m.to_str().unwrap()]);
+    assert!(!ok && err.contains("--humans") && err.contains("--reference"), "{err}");
+}
