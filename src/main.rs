@@ -156,6 +156,10 @@ enum Command {
         shard: Option<String>,
         #[arg(long, value_name = "FILE")]
         config: Option<PathBuf>,
+        /// Add an `Origin` column: where each placement came from (initial sample, policy or
+        /// prior proposal, counterfactual).
+        #[arg(long)]
+        origins: bool,
     },
     /// Join `vtools eval --shard` outputs into the file one unsharded run writes.
     Merge {
@@ -425,8 +429,8 @@ fn run(cli: &Cli) -> Result<(), String> {
                 }
             }
         }
-        Command::Eval { model, levels, runs, seed, out, shard, config } => {
-            eval_cmd(model, levels, *runs, *seed, out, shard.as_deref(), config, cfg)?;
+        Command::Eval { model, levels, runs, seed, out, shard, config, origins } => {
+            eval_cmd(model, levels, *runs, *seed, out, shard.as_deref(), config, *origins, cfg)?;
         }
         Command::Merge { shards, out } => {
             let files =
@@ -453,6 +457,7 @@ fn eval_cmd(
     out: &Path,
     shard: Option<&str>,
     config: &Option<PathBuf>,
+    origins: bool,
     physics: PhysicsConfig,
 ) -> Result<(), String> {
     use vtools::agent::eval::{self, EvalSpec, Shard};
@@ -472,7 +477,7 @@ fn eval_cmd(
     let res = eval::eval(&spec, &|| bar.inc(1)).map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
-    write(out, &res.csv(max_attempts))?;
+    write(out, &if origins { res.csv_with_origins(max_attempts) } else { res.csv(max_attempts) })?;
     let n = res.runs.len();
     let solved = res.runs.iter().filter(|r| r.solved).count();
     let physics_runs = res.sims + res.placements;

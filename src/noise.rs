@@ -20,6 +20,10 @@ pub struct NoiseRng {
     /// Standard deviation of the restitution perturbation.
     pub sd_elasticity: f64,
     pub seed: u64,
+    /// Perturb every step of a contact (a fresh rotation and restitution offset each step,
+    /// as the authors' engine does in its pre-solve callback), not only its first step.
+    #[serde(default)]
+    pub every_step: bool,
 }
 
 /// A standard normal deviate (Box-Muller on libm), deterministic across targets.
@@ -52,6 +56,7 @@ struct State {
 pub struct CollisionNoise {
     sd_direction: f64,
     sd_elasticity: f64,
+    every_step: bool,
     state: Mutex<State>,
 }
 
@@ -60,6 +65,7 @@ impl CollisionNoise {
         CollisionNoise {
             sd_direction: n.sd_direction,
             sd_elasticity: n.sd_elasticity,
+            every_step: n.every_step,
             state: Mutex::new(State { rng: ChaCha8Rng::seed_from_u64(n.seed), offsets: Vec::new() }),
         }
     }
@@ -67,21 +73,32 @@ impl CollisionNoise {
     /// Perturbs one contact manifold. `user_data` marks manifolds already perturbed.
     pub fn perturb(&self, normal: &mut [f32; 2], restitution: &mut f32, user_data: &mut u32) {
         let mut st = self.state.lock().unwrap_or_else(|p| p.into_inner());
+        if self.every_step {
+            let de = self.draw(&mut st.rng, normal, *restitution);
+            *restitution = (*restitution + de).max(0.0);
+            return;
+        }
         if *user_data == 0 {
-            let base = *restitution as f64;
-            let de =
-                if self.sd_elasticity > 0.0 { truncated_normal(&mut st.rng, self.sd_elasticity, -base) } else { 0.0 };
-            if self.sd_direction > 0.0 {
-                let a = self.sd_direction * std_normal(&mut st.rng);
-                let (s, c) = (libm::sin(a) as f32, libm::cos(a) as f32);
-                let [x, y] = *normal;
-                *normal = [x * c - y * s, x * s + y * c];
-            }
-            st.offsets.push(de as f32);
+            let de = self.draw(&mut st.rng, normal, *restitution);
+            st.offsets.push(de);
             *user_data = st.offsets.len() as u32;
         }
         let de = st.offsets[(*user_data - 1) as usize];
         *restitution = (*restitution + de).max(0.0);
+    }
+
+    /// Rotates `normal` by a fresh N(0, sd_direction) angle and returns a fresh restitution
+    /// offset (truncated so the restitution stays >= 0).
+    fn draw(&self, rng: &mut ChaCha8Rng, normal: &mut [f32; 2], restitution: f32) -> f32 {
+        let base = restitution as f64;
+        let de = if self.sd_elasticity > 0.0 { truncated_normal(rng, self.sd_elasticity, -base) } else { 0.0 };
+        if self.sd_direction > 0.0 {
+            let a = self.sd_direction * std_normal(rng);
+            let (s, c) = (libm::sin(a) as f32, libm::cos(a) as f32);
+            let [x, y] = *normal;
+            *normal = [x * c - y * s, x * s + y * c];
+        }
+        de as f32
     }
 }
 
@@ -107,7 +124,7 @@ mod tests {
 
     #[test]
     fn restitution_offset_is_drawn_once_per_contact() {
-        let noise = CollisionNoise::new(NoiseRng { sd_direction: 0.1, sd_elasticity: 0.1, seed: 3 });
+        let noise = CollisionNoise::new(NoiseRng { sd_direction: 0.1, sd_elasticity: 0.1, seed: 3, every_step: false });
         let (mut n, mut e, mut tag) = ([0.0f32, 1.0], 0.25f32, 0u32);
         noise.perturb(&mut n, &mut e, &mut tag);
         assert_eq!(tag, 1);
@@ -117,5 +134,22 @@ mod tests {
         noise.perturb(&mut n2, &mut e2, &mut tag);
         assert_eq!(n2, [0.0, 1.0], "later steps keep the engine's normal");
         assert_eq!(e2, first, "the same restitution offset while the contact lasts");
+    }
+
+    #[test]
+    fn every_step_noise_draws_afresh_at_each_step_of_a_contact() {
+        let noise = CollisionNoise::new(NoiseRng { sd_direction: 0.1, sd_elasticity: 0.1, seed: 3, every_step: true });
+        let mut tag = 0u32;
+        let steps: Vec<([f32; 2], f32)> = (0..4)
+            .map(|_| {
+                let (mut n, mut e) = ([0.0f32, 1.0], 0.25f32);
+                noise.perturb(&mut n, &mut e, &mut tag);
+                assert!(e >= 0.0);
+                assert!((n[0] * n[0] + n[1] * n[1] - 1.0).abs() < 1e-5, "a rotation keeps the normal's length");
+                (n, e)
+            })
+            .collect();
+        assert_eq!(tag, 0, "nothing to remember between steps");
+        assert!(steps.windows(2).all(|w| w[0].0 != w[1].0 && w[0].1 != w[1].1), "{steps:?}");
     }
 }

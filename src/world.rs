@@ -83,6 +83,10 @@ pub struct PhysicsConfig {
     pub rest_ticks: u32,
     /// Two solid shapes "touch" (SpecificTouch) when closer than this (px).
     pub touch_distance: f64,
+    /// Let bodies at rest fall asleep (rapier's default thresholds). The original never
+    /// sleeps, so the game keeps this off; a cheaper mental simulator may turn it on.
+    #[serde(default)]
+    pub sleeping: bool,
 }
 
 impl Default for PhysicsConfig {
@@ -111,6 +115,7 @@ impl Default for PhysicsConfig {
             rest_speed: 0.05,
             rest_ticks: 30,
             touch_distance: 0.1,
+            sleeping: false,
         }
     }
 }
@@ -349,7 +354,7 @@ impl World {
             .translation(v32(pos))
             .linvel(v32(o.velocity - gravity_step))
             .additional_mass_properties(MassProperties::new(Vector::ZERO, mass.mass as f32, mass.moment as f32))
-            .can_sleep(false)
+            .can_sleep(cfg.sleeping)
             .build();
         let handle = self.rigid_bodies.insert(rb);
         for s in &pieces {

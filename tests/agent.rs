@@ -4,9 +4,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vtools::agent::eval::{self, EvalSpec, Shard};
-use vtools::agent::policy::{Policy, StepRule};
+use vtools::agent::policy::{Policy, PolicyParam, StepRule};
 use vtools::agent::prior::{Prior, PriorY, Proposer};
-use vtools::agent::{Agent, AgentConfig, AgentEvent, Model};
+use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryRule, Model, Origin, Reason};
 use vtools::{catalog, PhysicsConfig, PlacementChecker};
 
 /// A cheap configuration for tests that only need the loop's mechanics.
@@ -76,23 +76,29 @@ fn prior_proposes_valid_placements_near_movable_objects() {
     }
 }
 
-#[test]
-fn policy_gradient_matches_finite_differences() {
-    let mut p = Policy::new(3, [300.0, 300.0], 50.0, (5.0, 300.0), (600.0, 600.0));
-    // Unequal parameters, so that every term of the gradient matters.
-    let theta = [0.3, 2.0, 7.5, 0.2, -0.4, -0.5, 5.0, 4.0, -0.1, 0.3, 0.1, 9.0, 1.5, 0.6, -0.8];
-    p.theta.copy_from_slice(&theta);
+/// `grad_log_prob` against central differences of `log_prob_with` at three actions.
+fn assert_gradient_matches_finite_differences(p: &Policy) {
+    let theta = p.theta.clone();
     for &(tool, x, y) in &[(0usize, 130.0, 350.0), (1, 260.0, 180.0), (2, 455.0, 90.0)] {
         let g = p.grad_log_prob(tool, x, y);
         for i in 0..theta.len() {
             let h = 1e-5;
-            let (mut up, mut down) = (theta.to_vec(), theta.to_vec());
+            let (mut up, mut down) = (theta.clone(), theta.clone());
             up[i] += h;
             down[i] -= h;
             let num = (p.log_prob_with(&up, tool, x, y) - p.log_prob_with(&down, tool, x, y)) / (2.0 * h);
             assert!((g[i] - num).abs() <= 1e-6 * (1.0 + num.abs()), "param {i}, tool {tool}: {} vs {num}", g[i]);
         }
     }
+}
+
+#[test]
+fn policy_gradient_matches_finite_differences() {
+    let mut p = Policy::new(3, [300.0, 300.0], 50.0, (5.0, 300.0), (600.0, 600.0));
+    // Unequal parameters, so that every term of the gradient matters.
+    let theta = [0.3, 2.0, 7.5, 0.2, -0.4, -0.5, 5.0, 4.0, -0.1, 0.3, 0.1, 9.0, 1.5, 0.6, -0.8];
+    p.theta.copy_from_slice(&theta);
+    assert_gradient_matches_finite_differences(&p);
     // The update is that gradient: theta += lr r grad (no safeguard active for a near action).
     let g = p.grad_log_prob(1, 240.0, 210.0);
     let before = p.theta.clone();
@@ -104,6 +110,26 @@ fn policy_gradient_matches_finite_differences() {
     let lp = p.log_prob(1, 240.0, 210.0);
     p.update(1, 240.0, 210.0, 1.0, &StepRule { lr: 0.2, max_step: 0.5, natural: true });
     assert!(p.log_prob(1, 240.0, 210.0) > lp);
+}
+
+/// The `raw` parameterisation (means and sds in px, plain steps): its gradient is the
+/// analytic one, a step is exactly lr r grad, and on an imagined reward a px-scale mean
+/// barely moves while the tool weights learn at the full rate.
+#[test]
+fn raw_policy_gradient_matches_finite_differences_and_moves_means_slowly() {
+    let mut p = Policy::with_param(PolicyParam::Raw, 3, [300.0, 300.0], 50.0, (5.0, 300.0), (600.0, 600.0));
+    assert_eq!((p.mean(0), p.sd(2)), ([300.0, 300.0], [50.0, 50.0]));
+    let theta = [0.3, 280.0, 330.0, 40.0, 60.0, -0.5, 250.0, 200.0, 80.0, 30.0, 0.1, 410.0, 90.0, 55.0, 45.0];
+    p.theta.copy_from_slice(&theta);
+    assert_gradient_matches_finite_differences(&p);
+    let g = p.grad_log_prob(1, 240.0, 210.0);
+    let before = p.theta.clone();
+    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr: 0.1, max_step: 0.5, natural: false });
+    for i in 0..theta.len() {
+        assert!((p.theta[i] - (before[i] + 0.1 * 0.8 * g[i])).abs() < 1e-12, "param {i}");
+    }
+    assert!((p.mean(1)[0] - 250.0).abs() < 0.01, "mean moved {} px", p.mean(1)[0] - 250.0);
+    assert!(p.weights()[1] > 0.0 && (p.theta[5] - before[5]).abs() > 0.05, "the tool's logit learns");
 }
 
 #[test]
@@ -153,11 +179,13 @@ fn models_behave_as_named() {
         let ev = events("Launch_A", model, &cfg, 3);
         let count = |f: fn(&AgentEvent) -> bool| ev.iter().filter(|e| f(e)).count();
         let actions = count(|e| matches!(e, AgentEvent::Action { .. }));
-        let thinking = count(|e| {
-            matches!(e, AgentEvent::PriorSample { .. } | AgentEvent::Proposal { .. } | AgentEvent::Simulated { .. })
-        });
+        let samples = count(|e| matches!(e, AgentEvent::PriorSample { .. }));
+        let imagined = count(|e| matches!(e, AgentEvent::Proposal { .. } | AgentEvent::Simulated { .. }));
         assert!(actions >= 1 && actions <= cfg.max_attempts);
-        assert_eq!(thinking > 0, model.simulates(), "{model}: internal simulations");
+        // no-sim scores its initial samples (its first placement is the best of them) and
+        // imagines nothing after; no-update and guessing score none.
+        assert_eq!(samples > 0, model.scores_initial_samples(), "{model}: scored initial samples");
+        assert_eq!(imagined > 0, model.simulates(), "{model}: imagined proposals");
         if matches!(model, Model::NoPrior | Model::Guessing) {
             assert!(ev.iter().all(|e| !matches!(e, AgentEvent::Proposal { source: vtools::agent::Source::Prior, .. })));
         }
@@ -216,6 +244,18 @@ fn sharded_eval_merges_into_the_unsharded_output() {
         assert!(mine.iter().enumerate().all(|(i, x)| x.attempt == i as i64 && x.total_attempts == total as i64));
         assert_eq!(r.solved || r.attempts.len() == small().max_attempts, true);
     }
+    // `--origins`: the same rows with one more column naming where each placement came from.
+    let with = whole.csv_with_origins(small().max_attempts);
+    assert!(with.starts_with("Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Origin\n"));
+    let origins = ["initial", "policy", "prior", "uniform", "counterfactual"];
+    for (plain, line) in csv.lines().zip(with.lines()).skip(1) {
+        let (head, origin) = line.rsplit_once(',').unwrap();
+        assert_eq!(head, plain);
+        assert!(origins.contains(&origin), "origin {origin:?}");
+    }
+    assert_eq!(csv.lines().count(), with.lines().count());
+    let (again, _) = vtools::data::read_model_rows("m", &with, false).unwrap();
+    assert_eq!(again.len(), rows.len(), "the extra column does not stop the authors' schema from loading");
     assert!("2/2".parse::<Shard>().is_err() && "1/0".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
     assert_eq!(eval::run_seed(9, "Basic", 1), eval::run_seed(9, "Basic", 1));
     assert_ne!(eval::run_seed(9, "Basic", 1), eval::run_seed(9, "Gap", 1));
@@ -304,7 +344,7 @@ fn recorded_paths_are_the_imagined_goal_object_positions() {
                 .iter()
                 .map(|q| point_goal_distance(&opening, vtools::geom::Vec2::new(q[0], q[1]), true))
                 .fold(f64::INFINITY, f64::min);
-            let m = RunMeasure { d_min, d_start: d_min, solved: false, paths: vec![] };
+            let m = RunMeasure { d_min, d_start: d_min, d_min_each: vec![], d_start_each: vec![], solved: false, paths: vec![] };
             total += reward(&m, Some(base), clamp);
         }
         // The event's reward is the mean reward of those paths.
@@ -394,18 +434,22 @@ fn real_attempts_use_the_game_physics_whatever_the_imagination() {
 /// The world is deterministic, so placing the same tool at the same point twice can only
 /// fail twice: no run repeats an action. Bridge is where the counterfactual imagining of the
 /// other tools at a failed point used to bring a tried action back as the best candidate.
+/// Under `memory: forget` a tried action leaves the memory, so no run repeats one; the
+/// no-update model starts every placement from a fresh batch, so it never repeats either.
 #[test]
-fn no_run_repeats_an_action() {
-    let cfg = AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, ..AgentConfig::default() };
+fn forgetting_memories_never_repeat_an_action() {
+    let base = AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, ..AgentConfig::default() };
+    let forget = AgentConfig { memory: MemoryRule::Forget, ..base.clone() };
     let mut acted = 0;
-    for model in [Model::Ssup, Model::NoPrior, Model::NoUpdate] {
+    for (model, cfg) in [(Model::Ssup, &forget), (Model::NoPrior, &forget), (Model::NoUpdate, &base)] {
         for seed in 0..6 {
-            let ev = events("Bridge", model, &cfg, seed);
+            let ev = events("Bridge", model, cfg, seed);
             let mut seen: Vec<(String, f64, f64)> = Vec::new();
             for e in &ev {
-                if let AgentEvent::Action { tool, x, y, attempt, .. } = e {
+                if let AgentEvent::Action { tool, x, y, attempt, repeat, .. } = e {
                     let key = (tool.clone(), *x, *y);
                     assert!(!seen.contains(&key), "{model} seed {seed}: attempt {attempt} repeats {key:?}");
+                    assert!(!repeat, "{model} seed {seed}: attempt {attempt} flagged as a repeat");
                     seen.push(key);
                 }
             }
@@ -413,6 +457,83 @@ fn no_run_repeats_an_action() {
         }
     }
     assert!(acted > 18 * 3, "the runs made few attempts ({acted}): the test would not see repeats");
+}
+
+/// A memory that keeps tried actions (`average`) brings a failed one back once the
+/// alternatives score worse, but `exclude_last` never takes the one just tried: repeats
+/// happen (on Table_B, which the model rarely solves), never twice in a row, and each is
+/// flagged `repeat` with the origin of the action it repeats.
+#[test]
+fn kept_memories_repeat_actions_but_never_twice_in_a_row() {
+    let cfg = AgentConfig {
+        n_sims: 2,
+        n_init_per_tool: 1,
+        max_proposals: 2,
+        memory: MemoryRule::Average,
+        exclude_last: true,
+        act_on: ActOn::Best,
+        failure_value: Some(0.0),
+        ..AgentConfig::default()
+    };
+    let mut repeats = 0;
+    for model in [Model::Ssup, Model::NoSim] {
+        for seed in 0..6 {
+            let ev = events("Table_B", model, &cfg, seed);
+            let mut seen: Vec<((String, f64, f64), Origin)> = Vec::new();
+            for e in &ev {
+                if let AgentEvent::Action { tool, x, y, attempt, repeat, origin, .. } = e {
+                    let key = (tool.clone(), *x, *y);
+                    if let Some((last, _)) = seen.last() {
+                        assert_ne!(*last, key, "{model} seed {seed}: attempt {attempt} repeats the one before");
+                    }
+                    let earlier = seen.iter().find(|(k, _)| *k == key);
+                    assert_eq!(*repeat, earlier.is_some(), "{model} seed {seed}: attempt {attempt}");
+                    if let Some((_, o)) = earlier {
+                        assert_eq!(o, origin, "a repeat keeps the origin of its first try");
+                        repeats += 1;
+                    }
+                    seen.push((key, *origin));
+                }
+            }
+        }
+    }
+    assert!(repeats >= 6, "{repeats} repeats in 12 runs of Table_B");
+}
+
+/// With `act_on: best` the first placement is the best-scored of everything imagined so
+/// far, the initial prior samples included, and never below the threshold unless
+/// `max_proposals` passed; with `proposal` it is the proposal that crossed the threshold.
+#[test]
+fn acting_on_the_best_takes_the_best_scored_candidate() {
+    for (act_on, level) in [(ActOn::Best, "Falling_A"), (ActOn::Best, "Chaining"), (ActOn::Proposal, "Falling_A")] {
+        let cfg = AgentConfig { act_on, max_attempts: 1, ..AgentConfig::default() };
+        for seed in 0..4 {
+            let ev = events(level, Model::Ssup, &cfg, seed);
+            let mut scored: Vec<(String, f64, f64, f64)> = Vec::new();
+            for e in &ev {
+                match e {
+                    AgentEvent::PriorSample { tool, x, y, reward, .. } | AgentEvent::Proposal { tool, x, y, reward, .. } => {
+                        scored.push((tool.clone(), *x, *y, *reward))
+                    }
+                    AgentEvent::Action { tool, x, y, reason, origin, .. } => {
+                        let best = scored.iter().map(|c| c.3).fold(f64::MIN, f64::max);
+                        let chosen = scored.iter().find(|c| c.0 == *tool && c.1 == *x && c.2 == *y).unwrap();
+                        if act_on == ActOn::Best {
+                            assert_eq!(chosen.3, best, "{level} seed {seed}: acted on {chosen:?}, best {best}");
+                        } else if *reason == Reason::Threshold {
+                            assert_eq!(chosen, scored.last().unwrap(), "{level} seed {seed}");
+                            assert_ne!(*origin, Origin::Initial);
+                        }
+                        if *reason == Reason::Threshold {
+                            assert!(best > cfg.threshold);
+                        }
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
 }
 
 /// `edge` draws y at a half-normal distance from the object's top or bottom, and sliding
@@ -535,4 +656,69 @@ fn cli_exits_quietly_when_stdout_closes() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "exit {:?}, stderr: {err}", out.status.code());
     assert!(!err.contains("panicked"), "{err}");
+}
+
+/// `below` draws y from N(object centre, sd) without truncation: a tool overlapping its
+/// object goes `prior_clearance` px under it (never on top, where `gaussian` with clearance
+/// puts the draws above the object's centre) and one reaching out of the scene comes back
+/// inside. On Prevention_A the tall tool obj1 (20 x 80) lands flush under the blocker
+/// (y 400 - 3 - 40 = 357, the authors' model's height there); with the right margin 0 no
+/// draw passes an object's right edge; draws above the scene are rejected.
+#[test]
+fn below_prior_puts_overlapping_draws_under_their_object() {
+    let physics = PhysicsConfig::default();
+    let level = catalog::load("Prevention_A").unwrap();
+    let checker = PlacementChecker::new(&level);
+    let count = |rule: PriorY| {
+        let prior = Prior::new(&level, &physics, 20.0, rule, 200.0)
+            .unwrap()
+            .with_clearance(3.0)
+            .with_right_margin(0.0)
+            .with_reject_above(true);
+        let x_max = prior.objects.iter().map(|o| o.x_max).fold(f64::MIN, f64::max);
+        let p = Proposer::Prior(prior);
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let (mut under, mut over) = (0, 0);
+        for _ in 0..1000 {
+            let (x, y) = p.sample_valid(&mut rng, &checker, "obj1", 1000).unwrap();
+            assert!(checker.check("obj1", x, y).is_ok());
+            assert!(x <= x_max + 1e-9, "x = {x} right of every object");
+            assert!((43.0 - 1e-9..=557.0 + 1e-9).contains(&y), "y = {y} outside the scene's clear band");
+            let on_blocker = (445.0..=495.0).contains(&x);
+            under += (on_blocker && (y - 357.0).abs() < 1e-9) as usize;
+            over += (on_blocker && (y - 533.0).abs() < 1e-9) as usize;
+        }
+        (under, over)
+    };
+    let (under, over) = count(PriorY::Below);
+    assert!(under >= 100 && over == 0, "below: {under} flush under, {over} flush on the blocker of 1000");
+    let (g_under, g_over) = count(PriorY::Gaussian);
+    assert!(g_under >= 30 && g_over >= 30, "gaussian: {g_under} under, {g_over} on the blocker of 1000");
+}
+
+/// Each `reward_norm` divides d_min by its own distance: `no_action` by the no-action run's
+/// d_min, `start` by the distance at the start, `start_each` per goal object (the best one
+/// counts); a solved run is worth 1 and rewards stop at the floor.
+#[test]
+fn reward_norms_divide_by_their_own_distance() {
+    use vtools::agent::reward::{reward_with, Clamp, Norm, RunMeasure};
+    let clamp = Clamp { min_base: 1.0, floor: -1.0 };
+    let m = RunMeasure {
+        d_min: 50.0,
+        d_start: 200.0,
+        d_min_each: vec![50.0, 10.0],
+        d_start_each: vec![200.0, 100.0],
+        solved: false,
+        paths: vec![],
+    };
+    assert_eq!(reward_with(&m, Some(100.0), clamp, Norm::NoAction), 0.5);
+    assert_eq!(reward_with(&m, None, clamp, Norm::NoAction), 0.75, "no baseline: the start");
+    assert_eq!(reward_with(&m, Some(100.0), clamp, Norm::Start), 0.75);
+    assert_eq!(reward_with(&m, Some(100.0), clamp, Norm::StartEach), 0.9);
+    let far = RunMeasure { d_min: 500.0, ..m.clone() };
+    assert_eq!(reward_with(&far, Some(100.0), clamp, Norm::NoAction), -1.0);
+    let solved = RunMeasure { solved: true, ..far };
+    for norm in [Norm::NoAction, Norm::Start, Norm::StartEach] {
+        assert_eq!(reward_with(&solved, Some(100.0), clamp, norm), 1.0);
+    }
 }

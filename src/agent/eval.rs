@@ -141,6 +141,30 @@ impl EvalResult {
     pub fn csv(&self, max_attempts: usize) -> String {
         write_model_rows(&self.rows(max_attempts))
     }
+
+    /// [`Self::csv`] with one more column, `Origin`: where each placement came from
+    /// (`initial`, `policy`, `prior`, `uniform`, `counterfactual`). Readers of the authors'
+    /// schema ignore it.
+    pub fn csv_with_origins(&self, max_attempts: usize) -> String {
+        let mut s = String::from("Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Origin\n");
+        for run in &self.runs {
+            for (r, a) in run.rows(max_attempts).iter().zip(&run.attempts) {
+                let origin = serde_json::to_value(a.origin).ok().and_then(|v| v.as_str().map(str::to_string));
+                s.push_str(&format!(
+                    "{},{},{},{},{},{},{},{}\n",
+                    r.trial,
+                    r.idx,
+                    r.attempt,
+                    r.total_attempts,
+                    r.tool,
+                    r.x,
+                    r.y,
+                    origin.unwrap_or_default()
+                ));
+            }
+        }
+        s
+    }
 }
 
 /// The (level position, run index) pairs of an evaluation (this shard's only).

@@ -35,7 +35,7 @@ use crate::simulate::Action;
 use crate::world::PhysicsConfig;
 use models::Sampler;
 use policy::{Policy, StepRule};
-pub use policy::{PolicyState, ToolGaussian};
+pub use policy::{PolicyParam, PolicyState, ToolGaussian};
 use prior::{Prior, PriorY, Proposer};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -79,8 +79,29 @@ pub struct AgentConfig {
     pub threshold: f64,
     /// Probability of proposing from the prior instead of the policy.
     pub epsilon: f64,
-    /// REINFORCE step size (parameters in units of `policy_sd`).
+    /// REINFORCE step size for imagined rewards (with `policy_param: "scaled"`, parameters
+    /// in units of `policy_sd`; with `"raw"`, px).
     pub learning_rate: f64,
+    /// REINFORCE step size for the outcome of a real attempt and for the counterfactual
+    /// rewards imagined after it; none: `learning_rate`.
+    pub learning_rate_real: Option<f64>,
+    /// How the policy's Gaussians are parameterised (see [`PolicyParam`]).
+    pub policy_param: PolicyParam,
+    /// On a proposal whose imagined reward exceeds `threshold`: act on that proposal
+    /// (`proposal`) or on the best-valued action in memory (`best`).
+    pub act_on: ActOn,
+    /// What the memory of scored actions does with an action once tried in the world.
+    pub memory: MemoryRule,
+    /// With `memory: "average"`: the weight of one real outcome against one imagined simulation.
+    pub real_weight: f64,
+    /// The best action in memory is never the action just tried.
+    pub exclude_last: bool,
+    /// Among equally valued actions in memory, take the one remembered last (the newest
+    /// proposal) instead of the first.
+    pub ties_to_latest: bool,
+    /// With a value, a failed real attempt enters the memory (`replace`, `average`) with this
+    /// value instead of its reward (e.g. 0: a failure counts as no success at all).
+    pub failure_value: Option<f64>,
     /// Largest change of a log-sd in one update.
     pub max_step: f64,
     /// Precondition the Gaussian part of the REINFORCE step by the inverse Fisher
@@ -93,6 +114,17 @@ pub struct AgentConfig {
     pub prior_x_margin: f64,
     /// Prior: the widening on the object's right (px); none: `prior_x_margin`.
     pub prior_x_margin_right: Option<f64>,
+    /// Prior (`prior_y: "below"`): a point drawn above the scene is resampled instead of being
+    /// moved under the ceiling.
+    pub prior_reject_above: bool,
+    /// Prior: how the object a sample is drawn near is chosen (`uniform`, `width`, `area`).
+    pub prior_object_weight: prior::ObjectWeight,
+    /// Prior: points drawn near one chosen object before another is chosen (1: a new object
+    /// per draw; see `Prior::object_tries`).
+    pub prior_object_tries: usize,
+    /// Prior: with a value > 0, an x drawn in a margin is replaced by the object's edge
+    /// minus (plus) |N(0, this)| px: Gaussian tails instead of flat margins.
+    pub prior_x_tail_sd: f64,
     /// Prior: how y is drawn (`gaussian` around the object's centre, `above_below`, `edge`,
     /// or `mixed`: `gaussian` or `above_below` with equal probability per draw).
     pub prior_y: PriorY,
@@ -117,12 +149,18 @@ pub struct AgentConfig {
     /// restitution sd.
     pub sd_direction: f64,
     pub sd_elasticity: f64,
+    /// Collision noise on every step of a contact (the authors' engine perturbs each
+    /// pre-solve) instead of only on its first step.
+    pub noise_every_step: bool,
     /// Placements before giving up.
     pub max_attempts: usize,
     /// Reward clamping: the normaliser d_min(no action) is at least `reward_min_base` px, and
     /// rewards below `reward_floor` are raised to it.
     pub reward_min_base: f64,
     pub reward_floor: f64,
+    /// What the reward divides d_min by (see [`reward::Norm`]): `no_action`, `start` or
+    /// `start_each`.
+    pub reward_norm: reward::Norm,
     /// Record, for every scored event (`prior_sample`, `proposal`, `simulated`), the imagined
     /// paths of the goal objects (the browser's "watch the model" mode). Off by default, so
     /// the CLI's events are unchanged.
@@ -156,14 +194,21 @@ pub struct Imagination {
     /// steps cover the same physical time per tick: dt = game dt x game steps / this.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub steps_per_tick: Option<u32>,
+    /// Let resting bodies sleep in imagined runs (the game: never).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sleeping: Option<bool>,
+    /// Contact recycling in imagined runs (see `PhysicsConfig::contact_recycling`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_recycling: Option<bool>,
 }
 
 impl Imagination {
-    /// The default mental simulator: 5 steps per tick instead of 11 and an end once every
-    /// body is slower than 5 px/s for 0.3 s, about 3.5 times cheaper than the game's physics
-    /// with no loss of fit on the original levels (see the README). `{}` is the game's.
+    /// The default mental simulator: the game's steps, with an end once every body is slower
+    /// than 10 px/s for 0.3 s (the game waits for 0.05 px/s over 3 s). On 3,000 of the authors' no-update
+    /// placements it agrees with the game as well as the game's own settings do, where 5 steps
+    /// per tick missed more solutions (see the README). `{}` is the game's.
     pub fn model() -> Imagination {
-        Imagination { rest_speed: Some(5.0), rest_ticks: Some(3), steps_per_tick: Some(5), ..Imagination::default() }
+        Imagination { rest_speed: Some(10.0), rest_ticks: Some(3), ..Imagination::default() }
     }
 
     /// The physics of imagined runs, given the game's.
@@ -180,6 +225,12 @@ impl Imagination {
         }
         if let Some(v) = self.horizon_s {
             p.horizon_s = v;
+        }
+        if let Some(v) = self.sleeping {
+            p.sleeping = v;
+        }
+        if let Some(v) = self.contact_recycling {
+            p.contact_recycling = v;
         }
         if let Some(n) = self.steps_per_tick {
             p.dt = game.dt * f64::from(game.steps_per_tick) / f64::from(n);
@@ -209,28 +260,42 @@ impl Default for AgentConfig {
         AgentConfig {
             n_sims: 4,
             max_proposals: 5,
-            threshold: 0.5,
+            threshold: 0.7,
             epsilon: 0.2,
-            learning_rate: 0.5,
+            learning_rate: 0.1,
+            learning_rate_real: Some(50.0),
+            policy_param: PolicyParam::Raw,
+            act_on: ActOn::Best,
+            memory: MemoryRule::Average,
+            real_weight: 8.0,
+            exclude_last: true,
+            ties_to_latest: true,
+            failure_value: Some(0.0),
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
             prior_x_margin: 20.0,
-            prior_x_margin_right: None,
-            prior_y: PriorY::Gaussian,
+            prior_x_margin_right: Some(0.0),
+            prior_x_tail_sd: 0.0,
+            prior_object_tries: 100,
+            prior_object_weight: prior::ObjectWeight::Area,
+            prior_reject_above: true,
+            prior_y: PriorY::Below,
             prior_y_sd: 200.0,
             prior_slide_step: 0.0,
             prior_clearance: 3.0,
             max_resample: 1000,
             policy_mean: [300.0, 300.0],
-            policy_sd: 100.0,
+            policy_sd: 50.0,
             policy_sd_min: 5.0,
             policy_sd_max: 300.0,
             sd_direction: 0.1,
             sd_elasticity: 0.1,
+            noise_every_step: true,
             max_attempts: 11,
             reward_min_base: 1.0,
             reward_floor: -1.0,
+            reward_norm: reward::Norm::NoAction,
             record_paths: false,
             imagination: Imagination::model(),
         }
@@ -264,12 +329,22 @@ impl AgentConfig {
         if !(self.policy_sd > 0.0 && self.policy_sd_min > 0.0 && self.policy_sd_min <= self.policy_sd_max) {
             return bad("policy sds must be positive with policy_sd_min <= policy_sd_max");
         }
+        if self.failure_value.is_some_and(|v| !v.is_finite()) {
+            return bad("failure_value must be finite");
+        }
+        if !(self.real_weight.is_finite() && self.real_weight > 0.0) {
+            return bad("real_weight must be finite and positive");
+        }
+        if self.learning_rate_real.is_some_and(|v| !(v.is_finite() && v >= 0.0)) {
+            return bad("learning_rate_real must be finite and >= 0");
+        }
         let finite = [
             self.threshold,
             self.learning_rate,
             self.max_step,
             self.prior_x_margin,
             self.x_margin_right(),
+            self.prior_x_tail_sd,
             self.prior_y_sd,
             self.prior_slide_step,
             self.prior_clearance,
@@ -283,14 +358,40 @@ impl AgentConfig {
         if finite.iter().any(|v| !v.is_finite())
             || self.learning_rate < 0.0
             || self.prior_y_sd <= 0.0
+            || self.prior_x_tail_sd < 0.0
             || self.prior_slide_step < 0.0
             || self.prior_clearance < 0.0
             || self.reward_min_base <= 0.0
         {
-            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0, prior_slide_step >= 0, prior_clearance >= 0 and reward_min_base > 0");
+            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0, prior_slide_step >= 0, prior_clearance >= 0, prior_x_tail_sd >= 0 and reward_min_base > 0");
         }
         self.imagination.validate()
     }
+}
+
+/// What a proposal that clears the threshold leads to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActOn {
+    /// Act on that proposal.
+    Proposal,
+    /// Act on the best-valued action in memory (the proposal itself, or a better one scored
+    /// earlier).
+    Best,
+}
+
+/// What the memory of scored actions keeps of an action tried in the world.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MemoryRule {
+    /// It leaves the memory: the world is deterministic, so it is never tried again.
+    Forget,
+    /// It stays, valued at the reward observed in the world.
+    Replace,
+    /// It stays, valued at the weighted mean of its imagined simulations and real outcomes
+    /// (each real outcome weighs `real_weight` simulations): a near miss keeps much of its
+    /// value and can be the best again later, after the alternatives have been tried.
+    Average,
 }
 
 /// Where a proposal came from.
@@ -300,6 +401,30 @@ pub enum Source {
     Policy,
     Prior,
     Uniform,
+}
+
+/// Where an action in memory came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origin {
+    /// An initial prior sample.
+    Initial,
+    /// A proposal of the loop, from the policy, the prior or the uniform sampler.
+    Policy,
+    Prior,
+    Uniform,
+    /// Another tool at the spot of a failed attempt.
+    Counterfactual,
+}
+
+impl From<Source> for Origin {
+    fn from(s: Source) -> Origin {
+        match s {
+            Source::Policy => Origin::Policy,
+            Source::Prior => Origin::Prior,
+            Source::Uniform => Origin::Uniform,
+        }
+    }
 }
 
 /// Why an action was taken in the world.
@@ -366,6 +491,9 @@ pub enum AgentEvent {
         solved: bool,
         reward: f64,
         reason: Reason,
+        /// Where the action came from; `repeat`: it was tried before.
+        origin: Origin,
+        repeat: bool,
         sims: u64,
     },
     Solved {
@@ -391,14 +519,31 @@ pub struct Attempt {
     pub x: f64,
     pub y: f64,
     pub solved: bool,
+    /// Where the action came from (see [`Origin`]).
+    pub origin: Origin,
 }
 
+/// An action in the memory with its current value.
 #[derive(Clone, Debug)]
 struct Candidate {
     tool: usize,
     x: f64,
     y: f64,
+    /// Mean imagined reward, updated by real outcomes (see [`MemoryRule`]).
     reward: f64,
+    /// How many simulations (and weighted real outcomes) the value averages.
+    weight: f64,
+    origin: Origin,
+}
+
+impl Candidate {
+    fn new(tool: usize, x: f64, y: f64, reward: f64, weight: f64, origin: Origin) -> Candidate {
+        Candidate { tool, x, y, reward, weight, origin }
+    }
+
+    fn is(&self, tool: usize, x: f64, y: f64) -> bool {
+        self.tool == tool && self.x == x && self.y == y
+    }
 }
 
 enum Work {
@@ -423,8 +568,11 @@ pub struct Agent {
     /// Initial samples drawn so far (their tools go round-robin).
     init_done: usize,
     work: VecDeque<Work>,
-    /// Imagined actions not yet tried in the world.
+    /// The memory: every scored action with its value (under `MemoryRule::Forget`, the ones
+    /// not tried yet).
     candidates: Vec<Candidate>,
+    /// The action tried last (for `exclude_last`).
+    last: Option<(usize, f64, f64)>,
     /// Actions tried in the world (tool, x, y): the world is deterministic, so none is worth
     /// trying again, nor imagining again as a counterfactual.
     tried: Vec<(usize, f64, f64)>,
@@ -461,7 +609,11 @@ impl Agent {
                 Prior::new(&level, &physics, cfg.prior_x_margin, cfg.prior_y, cfg.prior_y_sd)?
                     .with_right_margin(cfg.x_margin_right())
                     .with_slide(cfg.prior_slide_step)
-                    .with_clearance(cfg.prior_clearance),
+                    .with_clearance(cfg.prior_clearance)
+                    .with_x_tail(cfg.prior_x_tail_sd)
+                    .with_object_tries(cfg.prior_object_tries)
+                    .with_reject_above(cfg.prior_reject_above)
+                    .with_object_weight(cfg.prior_object_weight),
             ),
             Sampler::Uniform => Proposer::Uniform { width: level.dims.x, height: level.dims.y },
         };
@@ -481,7 +633,8 @@ impl Agent {
                 });
             }
         }
-        let policy = Policy::new(
+        let policy = Policy::with_param(
+            cfg.policy_param,
             level.tools.len(),
             cfg.policy_mean,
             cfg.policy_sd,
@@ -503,6 +656,7 @@ impl Agent {
             init_done: 0,
             work: VecDeque::new(),
             candidates: Vec::new(),
+            last: None,
             tried: Vec::new(),
             since_action: 0,
             informed: false,
@@ -587,15 +741,22 @@ impl Agent {
         if self.attempts.len() >= self.cfg.max_attempts {
             return self.finish();
         }
-        let n_init = if self.model.simulates() { self.cfg.n_init_per_tool * self.level.tools.len() } else { 0 };
+        let n_init =
+            if self.model.scores_initial_samples() { self.cfg.n_init_per_tool * self.level.tools.len() } else { 0 };
         if self.init_done < n_init {
             let tool = self.init_done % self.level.tools.len();
             self.init_done += 1;
             return self.prior_sample(tool);
         }
         if !self.model.simulates() {
-            let (tool, x, y, _) = self.propose();
-            return self.act(Candidate { tool, x, y, reward: 0.0 }, Reason::Direct);
+            // No imagination of proposals: the best remembered action while one clears the
+            // threshold, else a fresh proposal.
+            if self.model.remembers() && self.best_value().is_some_and(|v| v > self.cfg.threshold) {
+                let c = self.take_best();
+                return self.act(c, Reason::Best);
+            }
+            let (tool, x, y, source) = self.propose();
+            return self.act(Candidate::new(tool, x, y, 0.0, 0.0, source.into()), Reason::Direct);
         }
         self.proposal()
     }
@@ -662,13 +823,14 @@ impl Agent {
                 sd_direction: self.cfg.sd_direction,
                 sd_elasticity: self.cfg.sd_elasticity,
                 seed: self.rng.next_u64(),
+                every_step: self.cfg.noise_every_step,
             };
             self.sims += 1;
             let record = self.cfg.record_paths;
             match reward::measure(&self.checker, &self.level, Some(&action), &self.imagined, Some(noise), true, record)
             {
                 Ok(m) => {
-                    total += reward::reward(&m, self.baseline, self.clamp());
+                    total += reward::reward_with(&m, self.baseline, self.clamp(), self.cfg.reward_norm);
                     paths.extend(m.paths);
                 }
                 // Callers only score valid placements; an invalid one is worth nothing.
@@ -682,10 +844,12 @@ impl Agent {
         reward::Clamp { min_base: self.cfg.reward_min_base, floor: self.cfg.reward_floor }
     }
 
-    fn learn(&mut self, k: usize, x: f64, y: f64, r: f64) {
+    /// A REINFORCE step on an imagined reward (`real`: on a real outcome or a counterfactual).
+    fn learn(&mut self, k: usize, x: f64, y: f64, r: f64, real: bool) {
         if self.model.updates() {
+            let lr = if real { self.cfg.learning_rate_real.unwrap_or(self.cfg.learning_rate) } else { self.cfg.learning_rate };
             let rule = StepRule {
-                lr: self.cfg.learning_rate,
+                lr,
                 max_step: self.cfg.max_step,
                 natural: self.cfg.natural_gradient,
             };
@@ -699,20 +863,27 @@ impl Agent {
     fn prior_sample(&mut self, k: usize) -> AgentEvent {
         let (x, y) = self.sample_tool(k);
         let (reward, paths) = self.score(k, x, y);
-        self.learn(k, x, y, reward);
-        self.candidates.push(Candidate { tool: k, x, y, reward });
+        self.learn(k, x, y, reward, false);
+        self.remember(Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, Origin::Initial));
         AgentEvent::PriorSample { tool: self.tool_name(k), x, y, reward, sims: self.sims, paths }
     }
 
     fn proposal(&mut self) -> AgentEvent {
         let (k, x, y, source) = self.propose();
         let (reward, paths) = self.score(k, x, y);
-        let c = Candidate { tool: k, x, y, reward };
+        let c = Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, source.into());
         if reward > self.cfg.threshold {
-            self.work.push_back(Work::Act(c, Reason::Threshold));
+            let act = match self.cfg.act_on {
+                ActOn::Proposal => c,
+                ActOn::Best => {
+                    self.remember(c);
+                    self.take_best()
+                }
+            };
+            self.work.push_back(Work::Act(act, Reason::Threshold));
         } else {
-            self.learn(k, x, y, reward);
-            self.candidates.push(c);
+            self.learn(k, x, y, reward, false);
+            self.remember(c);
             self.since_action += 1;
             if self.since_action >= self.cfg.max_proposals {
                 let best = self.take_best();
@@ -722,19 +893,72 @@ impl Agent {
         AgentEvent::Proposal { tool: self.tool_name(k), x, y, reward, source, sims: self.sims, paths }
     }
 
-    /// Removes and returns the best imagined action not tried yet (first of equals).
-    fn take_best(&mut self) -> Candidate {
+    /// Adds a scored action to the memory; an action already there (the same tool at the
+    /// same point, imagined again) pools its simulations with the earlier ones.
+    fn remember(&mut self, c: Candidate) {
+        match self.candidates.iter_mut().find(|o| o.is(c.tool, c.x, c.y)) {
+            Some(o) if self.cfg.memory != MemoryRule::Forget => {
+                let w = o.weight + c.weight;
+                o.reward = (o.reward * o.weight + c.reward * c.weight) / w;
+                o.weight = w;
+            }
+            _ => self.candidates.push(c),
+        }
+    }
+
+    /// The index of the best-valued action in memory (first of equals), except the one just
+    /// tried with `exclude_last`.
+    fn best_index(&self) -> Option<usize> {
         let mut best: Option<usize> = None;
         for (i, c) in self.candidates.iter().enumerate() {
-            if best.is_none_or(|b| c.reward > self.candidates[b].reward) {
+            if self.cfg.exclude_last && self.last.is_some_and(|(t, x, y)| c.is(t, x, y)) {
+                continue;
+            }
+            let better = match best {
+                None => true,
+                Some(b) if self.cfg.ties_to_latest => c.reward >= self.candidates[b].reward,
+                Some(b) => c.reward > self.candidates[b].reward,
+            };
+            if better {
                 best = Some(i);
             }
         }
-        match best {
-            Some(i) => self.candidates.remove(i),
+        best
+    }
+
+    fn best_value(&self) -> Option<f64> {
+        self.best_index().map(|i| self.candidates[i].reward)
+    }
+
+    /// The best-valued action in memory (see [`Self::best_index`]); under
+    /// `MemoryRule::Forget` it leaves the memory. With nothing to choose from, a fresh proposal.
+    fn take_best(&mut self) -> Candidate {
+        match self.best_index() {
+            Some(i) if self.cfg.memory == MemoryRule::Forget => self.candidates.remove(i),
+            Some(i) => self.candidates[i].clone(),
             None => {
-                let (k, x, y, _) = self.propose();
-                Candidate { tool: k, x, y, reward: 0.0 }
+                let (k, x, y, source) = self.propose();
+                Candidate::new(k, x, y, 0.0, 0.0, source.into())
+            }
+        }
+    }
+
+    /// The memory's value of an action after a real outcome `r` (see [`MemoryRule`]).
+    fn observe(&mut self, c: &Candidate, r: f64) {
+        match self.cfg.memory {
+            // An action tried in the world is no longer a candidate (the world is deterministic).
+            MemoryRule::Forget => self.candidates.retain(|o| !o.is(c.tool, c.x, c.y)),
+            MemoryRule::Replace | MemoryRule::Average => {
+                let w = self.cfg.real_weight;
+                let replace = self.cfg.memory == MemoryRule::Replace;
+                match self.candidates.iter_mut().find(|o| o.is(c.tool, c.x, c.y)) {
+                    Some(o) if !replace => {
+                        o.reward = (o.reward * o.weight + r * w) / (o.weight + w);
+                        o.weight += w;
+                    }
+                    Some(o) => (o.reward, o.weight) = (r, w),
+                    None => self.candidates.push(Candidate::new(c.tool, c.x, c.y, r, w, c.origin)),
+                }
             }
         }
     }
@@ -744,19 +968,40 @@ impl Agent {
         let action = Action::new(tool.clone(), c.x, c.y);
         let m = reward::measure(&self.checker, &self.level, Some(&action), &self.physics, None, false, false)
             .expect("the agent only acts on checked placements");
-        let reward = reward::reward(&m, self.baseline, self.clamp());
-        self.attempts.push(Attempt { tool: tool.clone(), x: c.x, y: c.y, solved: m.solved });
+        let reward = reward::reward_with(&m, self.baseline, self.clamp(), self.cfg.reward_norm);
+        let repeat = self.was_tried(c.tool, c.x, c.y);
+        self.attempts.push(Attempt { tool: tool.clone(), x: c.x, y: c.y, solved: m.solved, origin: c.origin });
         self.since_action = 0;
-        // An action tried in the world is no longer a candidate (the world is deterministic).
-        self.candidates.retain(|o| !(o.tool == c.tool && o.x == c.x && o.y == c.y));
+        let remembered = if m.solved { reward } else { self.cfg.failure_value.unwrap_or(reward) };
+        self.observe(&c, remembered);
         self.tried.push((c.tool, c.x, c.y));
+        self.last = Some((c.tool, c.x, c.y));
+        if !self.model.remembers() {
+            // The next placement comes from a fresh batch of proposals.
+            self.candidates.clear();
+        }
         if m.solved {
             self.work.clear();
         } else {
-            self.learn(c.tool, c.x, c.y, reward);
-            if self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
+            self.learn(c.tool, c.x, c.y, reward, true);
+            if self.model.remembers() && !self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
+                // Without imagination, the other tools at the failed spot are remembered at
+                // the reward just observed.
                 for k in 0..self.level.tools.len() {
-                    if !self.was_tried(k, c.x, c.y) && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
+                    let fresh = k != c.tool && !self.candidates.iter().any(|o| o.is(k, c.x, c.y));
+                    if fresh && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
+                        self.learn(k, c.x, c.y, reward, true);
+                        self.remember(Candidate::new(k, c.x, c.y, reward, self.cfg.real_weight, Origin::Counterfactual));
+                    }
+                }
+            }
+            if self.model.remembers() && self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
+                // Under `Forget` a tool already tried at this spot is not imagined again; a
+                // memory that keeps tried actions imagines every other tool (pooling repeats).
+                let keep = self.cfg.memory != MemoryRule::Forget;
+                for k in 0..self.level.tools.len() {
+                    let fresh = k != c.tool && (keep || !self.was_tried(k, c.x, c.y));
+                    if fresh && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
                         self.work.push_back(Work::Imagine { tool: k, x: c.x, y: c.y });
                     }
                 }
@@ -770,6 +1015,8 @@ impl Agent {
             solved: m.solved,
             reward,
             reason,
+            origin: c.origin,
+            repeat,
             sims: self.sims,
         };
         if m.solved {
@@ -784,8 +1031,8 @@ impl Agent {
 
     fn imagine(&mut self, k: usize, x: f64, y: f64) -> AgentEvent {
         let (reward, paths) = self.score(k, x, y);
-        self.learn(k, x, y, reward);
-        self.candidates.push(Candidate { tool: k, x, y, reward });
+        self.learn(k, x, y, reward, true);
+        self.remember(Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, Origin::Counterfactual));
         AgentEvent::Simulated { tool: self.tool_name(k), x, y, reward, sims: self.sims, paths }
     }
 }

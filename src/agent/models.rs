@@ -13,9 +13,14 @@ pub enum Model {
     Ssup,
     /// Proposals uniform over the scene instead of the object-based prior.
     NoPrior,
-    /// No internal simulation: act on proposals, learn from real outcomes only.
+    /// No internal simulation of proposals: the initial samples are scored, then each placement
+    /// is the best action in memory while one clears the threshold, else a fresh proposal;
+    /// learning comes from real outcomes (the other tools at a failed spot enter memory at
+    /// the observed reward).
     NoSim,
-    /// Prior and simulation, but the policy never changes: proposals always come from the prior.
+    /// Prior and simulation, but nothing is learnt or remembered: each placement is the first
+    /// prior proposal whose imagined reward clears the threshold, or the best of a batch of
+    /// `max_proposals`.
     NoUpdate,
     /// Uniformly random valid placements, nothing learnt.
     Guessing,
@@ -54,6 +59,21 @@ impl Model {
     /// Does the model score proposals with noisy internal simulations before acting?
     pub fn simulates(self) -> bool {
         matches!(self, Model::Ssup | Model::NoPrior | Model::NoUpdate)
+    }
+
+    /// Does a run start by scoring initial prior samples in imagination (the memory's first
+    /// entries)? The no-update model has no policy to initialise, so it starts proposing; the
+    /// no-simulation model, like the authors' (its first placement is the best-scored initial
+    /// sample as often as the full model's), imagines only these.
+    pub fn scores_initial_samples(self) -> bool {
+        matches!(self, Model::Ssup | Model::NoPrior | Model::NoSim)
+    }
+
+    /// Does the model remember scored and tried actions across placements (and after a failed
+    /// attempt, put the other tools at the same spot in memory)? Without it (no-update), each
+    /// placement comes from a fresh batch of proposals and nothing is ever tried twice.
+    pub fn remembers(self) -> bool {
+        !matches!(self, Model::NoUpdate | Model::Guessing)
     }
 
     /// Does the model learn a policy (REINFORCE updates)?

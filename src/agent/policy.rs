@@ -22,6 +22,20 @@ pub const PER_TOOL: usize = 5;
 
 const LN_2PI: f64 = 1.8378770664093453;
 
+/// How the Gaussians' parameters are represented, which sets the geometry of a REINFORCE step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyParam {
+    /// Means in units of the starting sd and log-sds, with the safeguards of [`Policy::update`].
+    #[default]
+    Scaled,
+    /// Means and sds in px, plain gradient steps (as an autodiff optimiser would take on a
+    /// `loc` and a `scale` tensor): a step moves a mean by lr r (a - m) / sd^2 px, so with
+    /// sds of tens of px the Gaussians barely move on imagined rewards while the tool logits
+    /// (unitless) learn at the full rate. Only the bounds on sds and means apply.
+    Raw,
+}
+
 /// How a REINFORCE step is taken (see [`Policy::update`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepRule {
@@ -60,17 +74,45 @@ pub struct Policy {
     pub sd_max: f64,
     pub width: f64,
     pub height: f64,
+    #[serde(default)]
+    pub param: PolicyParam,
 }
 
 impl Policy {
     /// Uniform tool weights, every tool's Gaussian at `mean` (px) with sd `sd` (px).
     pub fn new(tools: usize, mean: [f64; 2], sd: f64, bounds: (f64, f64), scene: (f64, f64)) -> Policy {
-        let scale = sd;
+        Policy::with_param(PolicyParam::Scaled, tools, mean, sd, bounds, scene)
+    }
+
+    /// [`Policy::new`] in the given parameterisation.
+    pub fn with_param(
+        param: PolicyParam,
+        tools: usize,
+        mean: [f64; 2],
+        sd: f64,
+        bounds: (f64, f64),
+        scene: (f64, f64),
+    ) -> Policy {
         let mut theta = Vec::with_capacity(tools * PER_TOOL);
+        let scale = match param {
+            PolicyParam::Scaled => sd,
+            PolicyParam::Raw => 1.0,
+        };
         for _ in 0..tools {
-            theta.extend_from_slice(&[0.0, mean[0] / scale, mean[1] / scale, 0.0, 0.0]);
+            match param {
+                PolicyParam::Scaled => theta.extend_from_slice(&[0.0, mean[0] / scale, mean[1] / scale, 0.0, 0.0]),
+                PolicyParam::Raw => theta.extend_from_slice(&[0.0, mean[0], mean[1], sd, sd]),
+            }
         }
-        Policy { theta, scale, sd_min: bounds.0, sd_max: bounds.1, width: scene.0, height: scene.1 }
+        Policy { theta, scale, sd_min: bounds.0, sd_max: bounds.1, width: scene.0, height: scene.1, param }
+    }
+
+    /// The sd (in `scale` units) that parameter `s` of `theta` stands for.
+    fn sd_of(&self, s: f64) -> f64 {
+        match self.param {
+            PolicyParam::Scaled => libm::exp(s),
+            PolicyParam::Raw => s,
+        }
     }
 
     /// The mixture as plain data; `names` are the tools' names in policy order.
@@ -109,7 +151,7 @@ impl Policy {
     /// Standard deviations of tool `k` (px).
     pub fn sd(&self, k: usize) -> [f64; 2] {
         let t = &self.theta[k * PER_TOOL..];
-        [libm::exp(t[3]) * self.scale, libm::exp(t[4]) * self.scale]
+        [self.sd_of(t[3]) * self.scale, self.sd_of(t[4]) * self.scale]
     }
 
     /// Draws (tool, x, y); validity is the caller's business.
@@ -137,9 +179,9 @@ impl Policy {
         let t = &theta[tool * PER_TOOL..(tool + 1) * PER_TOOL];
         let mut lp = t[0] - log_sum_exp(&logits);
         for (d, v) in [x, y].into_iter().enumerate() {
-            let s = t[3 + d];
-            let z = (v / self.scale - t[1 + d]) / libm::exp(s);
-            lp += -0.5 * LN_2PI - s - libm::log(self.scale) - 0.5 * z * z;
+            let sd = self.sd_of(t[3 + d]);
+            let z = (v / self.scale - t[1 + d]) / sd;
+            lp += -0.5 * LN_2PI - libm::log(sd) - libm::log(self.scale) - 0.5 * z * z;
         }
         lp
     }
@@ -149,7 +191,8 @@ impl Policy {
     }
 
     /// The analytic gradient of log pi(tool, x, y) with respect to `theta`:
-    /// d/dw_j = [j = k] - p_j; d/dm_kd = z_d / sd_kd; d/ds_kd = z_d^2 - 1 (units of `scale`).
+    /// d/dw_j = [j = k] - p_j; d/dm_kd = z_d / sd_kd; d/ds_kd = z_d^2 - 1 for a log-sd
+    /// (units of `scale`), (z_d^2 - 1) / sd_kd for a raw sd.
     pub fn grad_log_prob(&self, tool: usize, x: f64, y: f64) -> Vec<f64> {
         let mut g = vec![0.0; self.theta.len()];
         for (j, p) in self.weights().into_iter().enumerate() {
@@ -157,10 +200,13 @@ impl Policy {
         }
         let t = &self.theta[tool * PER_TOOL..(tool + 1) * PER_TOOL];
         for (d, v) in [x, y].into_iter().enumerate() {
-            let sd = libm::exp(t[3 + d]);
+            let sd = self.sd_of(t[3 + d]);
             let z = (v / self.scale - t[1 + d]) / sd;
             g[tool * PER_TOOL + 1 + d] = z / sd;
-            g[tool * PER_TOOL + 3 + d] = z * z - 1.0;
+            g[tool * PER_TOOL + 3 + d] = match self.param {
+                PolicyParam::Scaled => z * z - 1.0,
+                PolicyParam::Raw => (z * z - 1.0) / sd,
+            };
         }
         g
     }
@@ -182,6 +228,13 @@ impl Policy {
         let g = self.grad_log_prob(tool, x, y);
         let mut step: Vec<f64> = g.iter().map(|gi| lr * r * gi).collect();
         let base = tool * PER_TOOL;
+        if self.param == PolicyParam::Raw {
+            for (t, s) in self.theta.iter_mut().zip(step) {
+                *t += s;
+            }
+            self.clamp();
+            return;
+        }
         if natural {
             for d in 0..2 {
                 let sd = libm::exp(self.theta[base + 3 + d]);
@@ -199,7 +252,15 @@ impl Policy {
         for (t, s) in self.theta.iter_mut().zip(step) {
             *t += s;
         }
-        let (lo, hi) = (libm::log(self.sd_min / self.scale), libm::log(self.sd_max / self.scale));
+        self.clamp();
+    }
+
+    /// Keeps sds within their bounds and means within the scene.
+    fn clamp(&mut self) {
+        let (lo, hi) = match self.param {
+            PolicyParam::Scaled => (libm::log(self.sd_min / self.scale), libm::log(self.sd_max / self.scale)),
+            PolicyParam::Raw => (self.sd_min, self.sd_max),
+        };
         let (w, h) = (self.width / self.scale, self.height / self.scale);
         for k in 0..self.tools() {
             let t = &mut self.theta[k * PER_TOOL..(k + 1) * PER_TOOL];

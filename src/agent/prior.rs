@@ -20,6 +20,13 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+fn shape_area(s: &geom::Shape) -> f64 {
+    match s {
+        geom::Shape::Polygon(p) => geom::area(p),
+        geom::Shape::Circle { radius, .. } => std::f64::consts::PI * radius * radius,
+    }
+}
+
 /// A uniform index in 0..n (n > 0), the same on 32- and 64-bit targets.
 pub fn index(rng: &mut ChaCha8Rng, n: usize) -> usize {
     ((rng.random::<f64>() * n as f64) as usize).min(n - 1)
@@ -40,6 +47,21 @@ pub struct Extent {
     pub y_max: f64,
     /// Body position (y of the ball centre / area centroid).
     pub y_centre: f64,
+    /// Its solid shapes (world coordinates, at rest).
+    pub shapes: Vec<geom::Shape>,
+}
+
+/// How the prior chooses the object a sample is drawn near.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectWeight {
+    /// Every movable object alike.
+    #[default]
+    Uniform,
+    /// In proportion to its width (x-extent): a long plank draws more samples than a ball.
+    Width,
+    /// In proportion to its area.
+    Area,
 }
 
 /// How the prior places y relative to the chosen object.
@@ -57,6 +79,12 @@ pub enum PriorY {
     Edge,
     /// `gaussian` or `above_below`, with equal probability per draw.
     Mixed,
+    /// N(object centre y, `prior_y_sd`), not truncated; a tool that would collide with the
+    /// object is moved just under it, and one reaching out of the scene is moved back in,
+    /// `prior_clearance` px clear of the object, the floor or the ceiling (heights counted
+    /// as the tool's half-height either side of its point). The tails land flush on the floor
+    /// and under the ceiling: the whole-number heights of the authors' prior samples.
+    Below,
 }
 
 /// The object-based prior of one level.
@@ -82,6 +110,25 @@ pub struct Prior {
     pub clearance: f64,
     /// Each tool's bounding box (lo, hi) relative to its placement point, by name.
     pub tools: Vec<(String, (Vec2, Vec2))>,
+    /// Each tool's shapes relative to its placement point, in the order of `tools`.
+    pub tool_shapes: Vec<Vec<geom::Shape>>,
+    /// Each object's area (its shapes'), in the order of `objects`.
+    pub areas: Vec<f64>,
+    /// Points drawn near one chosen object before another object is chosen (1: a new object
+    /// for every draw). With more, every object whose surroundings admit the tool gets its
+    /// share of valid samples, however small the valid part of its surroundings: a ball
+    /// beside a forbidden region is proposed as often as one in the open.
+    pub object_tries: usize,
+    /// With `x_tail_sd` > 0, a draw that falls in a margin beyond the object's x-extent is
+    /// replaced by the edge minus (plus) |N(0, x_tail_sd)|: a Gaussian tail instead of a flat
+    /// margin.
+    pub x_tail_sd: f64,
+    /// Cumulative selection weights of the objects (last = 1).
+    pub object_cdf: Vec<f64>,
+    /// With `PriorY::Below`: a point drawn above the scene is rejected (resampled) instead of
+    /// being moved under the ceiling; a point inside the scene whose tool reaches out of it is
+    /// still moved back in.
+    pub reject_above: bool,
 }
 
 impl Prior {
@@ -109,12 +156,21 @@ impl Prior {
                 y_min: lo.y,
                 y_max: hi.y,
                 y_centre: world.pose(i).y,
+                shapes,
             });
         }
         if objects.is_empty() {
             return Err(AgentError::NoMovableObject { level: level.id.clone() });
         }
+        let areas: Vec<f64> = world
+            .dynamic_bodies()
+            .iter()
+            .filter(|&&i| !world.shapes(i).is_empty())
+            .map(|&i| world.shapes(i).iter().map(shape_area).sum())
+            .collect();
         let tools = level.tools.iter().map(|t| (t.name.clone(), geom::points_aabb(t.polys.iter().flatten()))).collect();
+        let tool_shapes =
+            level.tools.iter().map(|t| t.polys.iter().map(|p| geom::Shape::Polygon(p.clone())).collect()).collect();
         Ok(Prior {
             objects,
             width: level.dims.x,
@@ -126,7 +182,64 @@ impl Prior {
             slide_step: 0.0,
             clearance: 0.0,
             tools,
+            tool_shapes,
+            areas,
+            x_tail_sd: 0.0,
+            object_tries: 1,
+            reject_above: false,
+            object_cdf: Vec::new(),
         })
+    }
+
+    /// The same prior choosing objects with the given weights (see [`ObjectWeight`]).
+    pub fn with_object_weight(mut self, weight: ObjectWeight) -> Prior {
+        let w: Vec<f64> = match weight {
+            // Uniform draws keep `index`, bit for bit.
+            ObjectWeight::Uniform => {
+                self.object_cdf.clear();
+                return self;
+            }
+            ObjectWeight::Width => self.objects.iter().map(|o| (o.x_max - o.x_min).max(1e-9)).collect(),
+            ObjectWeight::Area => self.areas.iter().map(|a| a.max(1e-9)).collect(),
+        };
+        let total: f64 = w.iter().sum();
+        let mut acc = 0.0;
+        self.object_cdf = w
+            .iter()
+            .map(|v| {
+                acc += v / total;
+                acc
+            })
+            .collect();
+        self
+    }
+
+    /// An object index drawn with the selection weights.
+    pub fn pick_object(&self, rng: &mut ChaCha8Rng) -> usize {
+        if self.object_cdf.is_empty() {
+            return index(rng, self.objects.len());
+        }
+        let u = rng.random::<f64>();
+        self.object_cdf.iter().position(|&c| u < c).unwrap_or(self.objects.len() - 1)
+    }
+
+    /// The same prior with points above the scene rejected (see [`Prior::reject_above`]).
+    pub fn with_reject_above(mut self, reject: bool) -> Prior {
+        self.reject_above = reject;
+        self
+    }
+
+    /// The same prior drawing up to `tries` points near each chosen object (see
+    /// [`Prior::object_tries`]).
+    pub fn with_object_tries(mut self, tries: usize) -> Prior {
+        self.object_tries = tries.max(1);
+        self
+    }
+
+    /// The same prior with Gaussian tails beyond the object's x-extent (see [`Prior::x_tail_sd`]).
+    pub fn with_x_tail(mut self, sd: f64) -> Prior {
+        self.x_tail_sd = sd;
+        self
     }
 
     /// The same prior with a clearance (see [`Prior::clearance`]).
@@ -162,15 +275,29 @@ impl Prior {
 
     /// [`Self::sample_point_side`] and the index of the object drawn.
     fn sample_point_object(&self, rng: &mut ChaCha8Rng) -> (f64, f64, f64, usize) {
-        let oi = index(rng, self.objects.len());
+        let oi = self.pick_object(rng);
+        let (x, y, side) = self.sample_point_near(rng, oi);
+        (x, y, side, oi)
+    }
+
+    /// A candidate point near object `oi` and the side it was drawn on (see
+    /// [`Self::sample_point_side`]).
+    fn sample_point_near(&self, rng: &mut ChaCha8Rng, oi: usize) -> (f64, f64, f64) {
         let o = &self.objects[oi];
-        let x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin_right).clamp(0.0, self.width);
+        let mut x = uniform(rng, o.x_min - self.x_margin, o.x_max + self.x_margin_right);
+        if self.x_tail_sd > 0.0 && (x < o.x_min || x > o.x_max) {
+            let d = libm::fabs(self.x_tail_sd * std_normal(rng));
+            x = if x < o.x_min { o.x_min - d } else { o.x_max + d };
+        }
+        let x = x.clamp(0.0, self.width);
         let mode = match self.y {
             PriorY::Mixed if rng.random::<f64>() < 0.5 => PriorY::Gaussian,
             PriorY::Mixed => PriorY::AboveBelow,
             m => m,
         };
         let (y, side) = match mode {
+            // Not truncated: `clear` moves the tails into the scene.
+            PriorY::Below => (o.y_centre + self.y_sd * std_normal(rng), 0.0),
             // Truncated to the scene by rejection; the scene is 3 sd tall, so this rarely loops.
             PriorY::Gaussian => {
                 let y = self.within_height(rng, |r| o.y_centre + self.y_sd * std_normal(r));
@@ -198,14 +325,29 @@ impl Prior {
                 (y, if up { 1.0 } else { -1.0 })
             }
         };
-        (x, y, side, oi)
+        (x, y, side)
     }
 
     /// Moves (x, y) so that `tool` clears object `oi` on `side` (0: the side of its centre
     /// the point is on) and stays inside the scene, by `clearance` px.
     fn clear(&self, tool: &str, oi: usize, side: f64, x: f64, y: f64) -> (f64, f64) {
-        let Some((_, (lo, hi))) = self.tools.iter().find(|(n, _)| n == tool) else { return (x, y) };
+        let Some(ti) = self.tools.iter().position(|(n, _)| n == tool) else { return (x, y) };
+        let (lo, hi) = self.tools[ti].1;
         let (c, o) = (self.clearance, &self.objects[oi]);
+        if self.y == PriorY::Below {
+            // A tool that would collide with its object goes just under it; then into the
+            // scene. Heights are the tool's half-height either side of its point (the authors'
+            // whole-number heights under objects and on floors fit that, not the tool's box);
+            // x is left as drawn (a tool through a side wall is resampled).
+            let half = (hi.y - lo.y) / 2.0;
+            let at = Vec2::new(x, y);
+            let hits = self.tool_shapes[ti]
+                .iter()
+                .any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)));
+            let y = if hits { o.y_min - c - half } else { y };
+            let (bottom, top) = (c + half, self.height - c - half);
+            return (x, if bottom <= top { y.clamp(bottom, top) } else { y });
+        }
         let below = if side == 0.0 { y < o.y_centre } else { side < 0.0 };
         let y = if below { y.min(o.y_min - c - hi.y) } else { y.max(o.y_max + c - lo.y) };
         let clamp = |v: f64, lo: f64, hi: f64| if lo <= hi { v.clamp(lo, hi) } else { v };
@@ -219,9 +361,13 @@ impl Prior {
 
     /// One point, slid away from its object while it collides (with `slide_step`), if that
     /// makes it a valid placement of `tool`.
-    fn place(&self, rng: &mut ChaCha8Rng, checker: &PlacementChecker, tool: &str) -> Option<(f64, f64)> {
-        let (x, y, side, oi) = self.sample_point_object(rng);
-        let (x, mut y) = if self.clearance > 0.0 { self.clear(tool, oi, side, x, y) } else { (x, y) };
+    fn place(&self, rng: &mut ChaCha8Rng, checker: &PlacementChecker, tool: &str, oi: usize) -> Option<(f64, f64)> {
+        let (x, y, side) = self.sample_point_near(rng, oi);
+        if self.reject_above && self.y == PriorY::Below && y > self.height {
+            return None;
+        }
+        let moved = self.clearance > 0.0 || self.y == PriorY::Below;
+        let (x, mut y) = if moved { self.clear(tool, oi, side, x, y) } else { (x, y) };
         let step = if self.slide_step > 0.0 { side * self.slide_step } else { 0.0 };
         loop {
             if checker.check(tool, x, y).is_ok() {
@@ -269,7 +415,10 @@ impl Proposer {
         tries: usize,
     ) -> Option<(f64, f64)> {
         (0..tries).find_map(|_| match self {
-            Proposer::Prior(p) => p.place(rng, checker, tool),
+            Proposer::Prior(p) => {
+                let oi = p.pick_object(rng);
+                (0..p.object_tries).find_map(|_| p.place(rng, checker, tool, oi))
+            }
             Proposer::Uniform { .. } => {
                 let (x, y) = self.sample_point(rng);
                 checker.check(tool, x, y).is_ok().then_some((x, y))

@@ -38,6 +38,10 @@ pub struct RunMeasure {
     pub d_min: f64,
     /// The distance at the start (before any step).
     pub d_start: f64,
+    /// Per goal object (in [`Probe`] target order, region goals only): the minimum over the
+    /// run and the distance at the start.
+    pub d_min_each: Vec<f64>,
+    pub d_start_each: Vec<f64>,
     pub solved: bool,
     /// With `record`: the positions of each goal object (in [`Probe`] target order) at the
     /// start and after every tick until the run ended; empty otherwise.
@@ -93,6 +97,12 @@ impl Probe {
     }
 
     fn distance(&self, world: &World) -> f64 {
+        self.distances(world, None)
+    }
+
+    /// The distance of the nearest goal object; with `each`, every goal object's distance is
+    /// written there too (region goals; a touch goal writes nothing).
+    fn distances(&self, world: &World, mut each: Option<&mut Vec<f64>>) -> f64 {
         let live;
         let region = match &self.shape {
             GoalShape::Touch => return self.shape_distance(world),
@@ -107,10 +117,16 @@ impl Probe {
         };
         let container = matches!(self.shape, GoalShape::Container(_));
         let mut best = f64::INFINITY;
+        if let Some(e) = each.as_deref_mut() {
+            e.clear();
+        }
         for &t in &self.targets {
             let p = world.pose(t);
             let d = point_goal_distance(region, Vec2::new(p.x, p.y), container);
             best = best.min(d);
+            if let Some(e) = each.as_deref_mut() {
+                e.push(d);
+            }
         }
         best
     }
@@ -171,7 +187,10 @@ pub fn measure(
 ) -> Result<RunMeasure, PlacementError> {
     let mut sim = simulate::start(checker, level, action, physics, noise)?;
     let probe = Probe::new(level, sim.world());
-    let d_start = probe.as_ref().map_or(f64::INFINITY, |p| p.distance(sim.world()));
+    let mut d_start_each = Vec::new();
+    let d_start = probe.as_ref().map_or(f64::INFINITY, |p| p.distances(sim.world(), Some(&mut d_start_each)));
+    let mut d_min_each = d_start_each.clone();
+    let mut now = Vec::new();
     let mut paths: Vec<Vec<[f64; 2]>> = Vec::new();
     if let (true, Some(p)) = (record, &probe) {
         paths = p.positions(sim.world()).map(|x| vec![x]).collect();
@@ -183,7 +202,10 @@ pub fn measure(
         }
         let r = sim.tick();
         if let Some(p) = &probe {
-            d_min = d_min.min(p.distance(sim.world()));
+            d_min = d_min.min(p.distances(sim.world(), Some(&mut now)));
+            for (m, d) in d_min_each.iter_mut().zip(&now) {
+                *m = m.min(*d);
+            }
             if record {
                 for (path, x) in paths.iter_mut().zip(p.positions(sim.world())) {
                     path.push(x);
@@ -194,7 +216,7 @@ pub fn measure(
             break;
         }
     }
-    Ok(RunMeasure { d_min, d_start, solved: sim.outcome().status.is_solved(), paths })
+    Ok(RunMeasure { d_min, d_start, d_min_each, d_start_each, solved: sim.outcome().status.is_solved(), paths })
 }
 
 /// How rewards are clamped.
@@ -207,12 +229,44 @@ pub struct Clamp {
     pub floor: f64,
 }
 
+/// What d_min is divided by.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Norm {
+    /// d_min of the run without a tool: doing nothing is worth 0.
+    #[default]
+    NoAction,
+    /// The distance at the start: doing nothing is worth what the scene does by itself (a
+    /// ball that rolls near the goal unaided makes most actions look good).
+    Start,
+    /// Per goal object, 1 - its d_min / its distance at the start; the best object counts.
+    StartEach,
+}
+
 /// The reward of one run given the no-action d_min (`None`: use the run's own start).
 pub fn reward(m: &RunMeasure, baseline: Option<f64>, clamp: Clamp) -> f64 {
+    reward_with(m, baseline, clamp, Norm::NoAction)
+}
+
+/// [`reward`] with the normaliser `norm` (`baseline` is only read for `Norm::NoAction`).
+pub fn reward_with(m: &RunMeasure, baseline: Option<f64>, clamp: Clamp, norm: Norm) -> f64 {
     if m.solved || m.d_min <= 0.0 {
         return 1.0;
     }
-    let base = baseline.unwrap_or(m.d_start);
+    let floor = clamp.floor.min(1.0);
+    if norm == Norm::StartEach && !m.d_min_each.is_empty() {
+        let best = m
+            .d_min_each
+            .iter()
+            .zip(&m.d_start_each)
+            .map(|(d, s)| if s.is_finite() && d.is_finite() { 1.0 - d / s.max(clamp.min_base) } else { 0.0 })
+            .fold(f64::NEG_INFINITY, f64::max);
+        return best.clamp(floor, 1.0);
+    }
+    let base = match norm {
+        Norm::NoAction => baseline.unwrap_or(m.d_start),
+        Norm::Start | Norm::StartEach => m.d_start,
+    };
     if !base.is_finite() || !m.d_min.is_finite() {
         return 0.0;
     }

@@ -16,7 +16,7 @@ import { openWatch, configure, waitDone, downloadText, nativeAgent, eventLines }
 // gives up after 11 (the CSV's other case), and a config file with non-default values.
 const CASES = [
   { level: 'Basic', model: 'ssup', seed: 0, config: null },
-  { level: 'Launch_A', model: 'no-sim', seed: 0, config: null },
+  { level: 'Launch_A', model: 'no-sim', seed: 2, config: null },
   { level: 'Catapult', model: 'ssup', seed: 5, config: { n_sims: 3, max_proposals: 4, epsilon: 0.3 } },
   { level: 'Unbox', model: 'no-update', seed: 2, config: null },
 ];
@@ -58,6 +58,7 @@ test('page logs equal `vtools agent` on several levels and models', async (t) =>
       const total = end.event === 'solved' ? end.attempts : parsed.config.max_attempts;
       assert.equal(rows.length, actions.length);
       assert.equal(rows.length, end.event === 'solved' ? end.attempts : 11, 'k rows if solved at k, else 11');
+      if (c.level === 'Launch_A') assert.equal(end.event, 'gave_up', 'the case that gives up after 11');
       rows.forEach((r, i) => {
         const f = r.split(',');
         assert.deepEqual([f[0], f[1], f[2], f[3], f[4]], [c.level, '0', String(i), String(total), actions[i].tool]);
