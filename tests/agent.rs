@@ -92,6 +92,16 @@ fn assert_gradient_matches_finite_differences(p: &Policy) {
     }
 }
 
+/// One plain update at (tool 1, 240, 210) with reward 0.8 is exactly theta += lr r grad.
+fn assert_step_is_the_gradient(p: &mut Policy, lr: f64) {
+    let g = p.grad_log_prob(1, 240.0, 210.0);
+    let before = p.theta.clone();
+    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr, max_step: 0.5, natural: false });
+    for i in 0..before.len() {
+        assert!((p.theta[i] - (before[i] + lr * 0.8 * g[i])).abs() < 1e-12, "param {i}");
+    }
+}
+
 #[test]
 fn policy_gradient_matches_finite_differences() {
     let mut p = Policy::new(3, [300.0, 300.0], 50.0, (5.0, 300.0), (600.0, 600.0));
@@ -100,12 +110,7 @@ fn policy_gradient_matches_finite_differences() {
     p.theta.copy_from_slice(&theta);
     assert_gradient_matches_finite_differences(&p);
     // The update is that gradient: theta += lr r grad (no safeguard active for a near action).
-    let g = p.grad_log_prob(1, 240.0, 210.0);
-    let before = p.theta.clone();
-    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr: 0.01, max_step: 0.5, natural: false });
-    for i in 0..theta.len() {
-        assert!((p.theta[i] - (before[i] + 0.01 * 0.8 * g[i])).abs() < 1e-12, "param {i}");
-    }
+    assert_step_is_the_gradient(&mut p, 0.01);
     // A rewarded action raises its own probability.
     let lp = p.log_prob(1, 240.0, 210.0);
     p.update(1, 240.0, 210.0, 1.0, &StepRule { lr: 0.2, max_step: 0.5, natural: true });
@@ -122,12 +127,8 @@ fn raw_policy_gradient_matches_finite_differences_and_moves_means_slowly() {
     let theta = [0.3, 280.0, 330.0, 40.0, 60.0, -0.5, 250.0, 200.0, 80.0, 30.0, 0.1, 410.0, 90.0, 55.0, 45.0];
     p.theta.copy_from_slice(&theta);
     assert_gradient_matches_finite_differences(&p);
-    let g = p.grad_log_prob(1, 240.0, 210.0);
     let before = p.theta.clone();
-    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr: 0.1, max_step: 0.5, natural: false });
-    for i in 0..theta.len() {
-        assert!((p.theta[i] - (before[i] + 0.1 * 0.8 * g[i])).abs() < 1e-12, "param {i}");
-    }
+    assert_step_is_the_gradient(&mut p, 0.1);
     assert!((p.mean(1)[0] - 250.0).abs() < 0.01, "mean moved {} px", p.mean(1)[0] - 250.0);
     assert!(p.weights()[1] > 0.0 && (p.theta[5] - before[5]).abs() > 0.05, "the tool's logit learns");
 }
@@ -344,7 +345,14 @@ fn recorded_paths_are_the_imagined_goal_object_positions() {
                 .iter()
                 .map(|q| point_goal_distance(&opening, vtools::geom::Vec2::new(q[0], q[1]), true))
                 .fold(f64::INFINITY, f64::min);
-            let m = RunMeasure { d_min, d_start: d_min, d_min_each: vec![], d_start_each: vec![], solved: false, paths: vec![] };
+            let m = RunMeasure {
+                d_min,
+                d_start: d_min,
+                d_min_each: vec![],
+                d_start_each: vec![],
+                solved: false,
+                paths: vec![],
+            };
             total += reward(&m, Some(base), clamp);
         }
         // The event's reward is the mean reward of those paths.
@@ -512,9 +520,8 @@ fn acting_on_the_best_takes_the_best_scored_candidate() {
             let mut scored: Vec<(String, f64, f64, f64)> = Vec::new();
             for e in &ev {
                 match e {
-                    AgentEvent::PriorSample { tool, x, y, reward, .. } | AgentEvent::Proposal { tool, x, y, reward, .. } => {
-                        scored.push((tool.clone(), *x, *y, *reward))
-                    }
+                    AgentEvent::PriorSample { tool, x, y, reward, .. }
+                    | AgentEvent::Proposal { tool, x, y, reward, .. } => scored.push((tool.clone(), *x, *y, *reward)),
                     AgentEvent::Action { tool, x, y, reason, origin, .. } => {
                         let best = scored.iter().map(|c| c.3).fold(f64::MIN, f64::max);
                         let chosen = scored.iter().find(|c| c.0 == *tool && c.1 == *x && c.2 == *y).unwrap();

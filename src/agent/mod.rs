@@ -847,12 +847,12 @@ impl Agent {
     /// A REINFORCE step on an imagined reward (`real`: on a real outcome or a counterfactual).
     fn learn(&mut self, k: usize, x: f64, y: f64, r: f64, real: bool) {
         if self.model.updates() {
-            let lr = if real { self.cfg.learning_rate_real.unwrap_or(self.cfg.learning_rate) } else { self.cfg.learning_rate };
-            let rule = StepRule {
-                lr,
-                max_step: self.cfg.max_step,
-                natural: self.cfg.natural_gradient,
+            let lr = if real {
+                self.cfg.learning_rate_real.unwrap_or(self.cfg.learning_rate)
+            } else {
+                self.cfg.learning_rate
             };
+            let rule = StepRule { lr, max_step: self.cfg.max_step, natural: self.cfg.natural_gradient };
             self.policy.update(k, x, y, r, &rule);
             if r > 0.0 {
                 self.informed = true;
@@ -991,7 +991,14 @@ impl Agent {
                     let fresh = k != c.tool && !self.candidates.iter().any(|o| o.is(k, c.x, c.y));
                     if fresh && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
                         self.learn(k, c.x, c.y, reward, true);
-                        self.remember(Candidate::new(k, c.x, c.y, reward, self.cfg.real_weight, Origin::Counterfactual));
+                        self.remember(Candidate::new(
+                            k,
+                            c.x,
+                            c.y,
+                            reward,
+                            self.cfg.real_weight,
+                            Origin::Counterfactual,
+                        ));
                     }
                 }
             }

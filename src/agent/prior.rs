@@ -341,9 +341,8 @@ impl Prior {
             // x is left as drawn (a tool through a side wall is resampled).
             let half = (hi.y - lo.y) / 2.0;
             let at = Vec2::new(x, y);
-            let hits = self.tool_shapes[ti]
-                .iter()
-                .any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)));
+            let hits =
+                self.tool_shapes[ti].iter().any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)));
             let y = if hits { o.y_min - c - half } else { y };
             let (bottom, top) = (c + half, self.height - c - half);
             return (x, if bottom <= top { y.clamp(bottom, top) } else { y });
