@@ -214,6 +214,13 @@ pub enum Shape {
 }
 
 impl Shape {
+    pub fn area(&self) -> f64 {
+        match self {
+            Shape::Polygon(p) => area(p),
+            Shape::Circle { radius, .. } => std::f64::consts::PI * radius * radius,
+        }
+    }
+
     pub fn translated(&self, d: Vec2) -> Shape {
         match self {
             Shape::Polygon(p) => Shape::Polygon(p.iter().map(|&v| v + d).collect()),

@@ -20,13 +20,6 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-fn shape_area(s: &geom::Shape) -> f64 {
-    match s {
-        geom::Shape::Polygon(p) => geom::area(p),
-        geom::Shape::Circle { radius, .. } => std::f64::consts::PI * radius * radius,
-    }
-}
-
 /// A uniform index in 0..n (n > 0), the same on 32- and 64-bit targets.
 pub fn index(rng: &mut ChaCha8Rng, n: usize) -> usize {
     ((rng.random::<f64>() * n as f64) as usize).min(n - 1)
@@ -112,8 +105,6 @@ pub struct Prior {
     pub tools: Vec<(String, (Vec2, Vec2))>,
     /// Each tool's shapes relative to its placement point, in the order of `tools`.
     pub tool_shapes: Vec<Vec<geom::Shape>>,
-    /// Each object's area (its shapes'), in the order of `objects`.
-    pub areas: Vec<f64>,
     /// Points drawn near one chosen object before another object is chosen (1: a new object
     /// for every draw). With more, every object whose surroundings admit the tool gets its
     /// share of valid samples, however small the valid part of its surroundings: a ball
@@ -162,12 +153,6 @@ impl Prior {
         if objects.is_empty() {
             return Err(AgentError::NoMovableObject { level: level.id.clone() });
         }
-        let areas: Vec<f64> = world
-            .dynamic_bodies()
-            .iter()
-            .filter(|&&i| !world.shapes(i).is_empty())
-            .map(|&i| world.shapes(i).iter().map(shape_area).sum())
-            .collect();
         let tools = level.tools.iter().map(|t| (t.name.clone(), geom::points_aabb(t.polys.iter().flatten()))).collect();
         let tool_shapes =
             level.tools.iter().map(|t| t.polys.iter().map(|p| geom::Shape::Polygon(p.clone())).collect()).collect();
@@ -183,7 +168,6 @@ impl Prior {
             clearance: 0.0,
             tools,
             tool_shapes,
-            areas,
             x_tail_sd: 0.0,
             object_tries: 1,
             reject_above: false,
@@ -200,7 +184,9 @@ impl Prior {
                 return self;
             }
             ObjectWeight::Width => self.objects.iter().map(|o| (o.x_max - o.x_min).max(1e-9)).collect(),
-            ObjectWeight::Area => self.areas.iter().map(|a| a.max(1e-9)).collect(),
+            ObjectWeight::Area => {
+                self.objects.iter().map(|o| o.shapes.iter().map(geom::Shape::area).sum::<f64>().max(1e-9)).collect()
+            }
         };
         let total: f64 = w.iter().sum();
         let mut acc = 0.0;
