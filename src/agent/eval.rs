@@ -146,22 +146,13 @@ impl EvalResult {
     /// (`initial`, `policy`, `prior`, `uniform`, `counterfactual`). Readers of the authors'
     /// schema ignore it.
     pub fn csv_with_origins(&self, max_attempts: usize) -> String {
-        let mut s = String::from("Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Origin\n");
-        for run in &self.runs {
-            for (r, a) in run.rows(max_attempts).iter().zip(&run.attempts) {
-                let origin = serde_json::to_value(a.origin).ok().and_then(|v| v.as_str().map(str::to_string));
-                s.push_str(&format!(
-                    "{},{},{},{},{},{},{},{}\n",
-                    r.trial,
-                    r.idx,
-                    r.attempt,
-                    r.total_attempts,
-                    r.tool,
-                    r.x,
-                    r.y,
-                    origin.unwrap_or_default()
-                ));
-            }
+        let plain = self.csv(max_attempts);
+        let mut lines = plain.lines();
+        let mut s = format!("{},Origin\n", lines.next().unwrap_or_default());
+        let origins = self.runs.iter().flat_map(|r| &r.attempts).map(|a| serde_json::to_value(a.origin));
+        for (line, origin) in lines.zip(origins) {
+            let origin = origin.ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+            s.push_str(&format!("{line},{origin}\n"));
         }
         s
     }

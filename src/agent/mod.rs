@@ -544,6 +544,13 @@ impl Candidate {
     fn is(&self, tool: usize, x: f64, y: f64) -> bool {
         self.tool == tool && self.x == x && self.y == y
     }
+
+    /// Folds `weight` more evidence of mean `reward` into the value.
+    fn pool(&mut self, reward: f64, weight: f64) {
+        let w = self.weight + weight;
+        self.reward = (self.reward * self.weight + reward * weight) / w;
+        self.weight = w;
+    }
 }
 
 enum Work {
@@ -571,10 +578,9 @@ pub struct Agent {
     /// The memory: every scored action with its value (under `MemoryRule::Forget`, the ones
     /// not tried yet).
     candidates: Vec<Candidate>,
-    /// The action tried last (for `exclude_last`).
-    last: Option<(usize, f64, f64)>,
-    /// Actions tried in the world (tool, x, y): the world is deterministic, so none is worth
-    /// trying again, nor imagining again as a counterfactual.
+    /// Actions tried in the world (tool, x, y), in order: the last is never taken again
+    /// with `exclude_last`, and under `MemoryRule::Forget` none is imagined again as a
+    /// counterfactual.
     tried: Vec<(usize, f64, f64)>,
     since_action: usize,
     /// Has the policy learnt from a positive reward yet? Until then the no-sim model, which
@@ -656,7 +662,6 @@ impl Agent {
             init_done: 0,
             work: VecDeque::new(),
             candidates: Vec::new(),
-            last: None,
             tried: Vec::new(),
             since_action: 0,
             informed: false,
@@ -897,11 +902,7 @@ impl Agent {
     /// same point, imagined again) pools its simulations with the earlier ones.
     fn remember(&mut self, c: Candidate) {
         match self.candidates.iter_mut().find(|o| o.is(c.tool, c.x, c.y)) {
-            Some(o) if self.cfg.memory != MemoryRule::Forget => {
-                let w = o.weight + c.weight;
-                o.reward = (o.reward * o.weight + c.reward * c.weight) / w;
-                o.weight = w;
-            }
+            Some(o) if self.cfg.memory != MemoryRule::Forget => o.pool(c.reward, c.weight),
             _ => self.candidates.push(c),
         }
     }
@@ -911,7 +912,7 @@ impl Agent {
     fn best_index(&self) -> Option<usize> {
         let mut best: Option<usize> = None;
         for (i, c) in self.candidates.iter().enumerate() {
-            if self.cfg.exclude_last && self.last.is_some_and(|(t, x, y)| c.is(t, x, y)) {
+            if self.cfg.exclude_last && self.tried.last().is_some_and(|&(t, x, y)| c.is(t, x, y)) {
                 continue;
             }
             let better = match best {
@@ -952,10 +953,7 @@ impl Agent {
                 let w = self.cfg.real_weight;
                 let replace = self.cfg.memory == MemoryRule::Replace;
                 match self.candidates.iter_mut().find(|o| o.is(c.tool, c.x, c.y)) {
-                    Some(o) if !replace => {
-                        o.reward = (o.reward * o.weight + r * w) / (o.weight + w);
-                        o.weight += w;
-                    }
+                    Some(o) if !replace => o.pool(r, w),
                     Some(o) => (o.reward, o.weight) = (r, w),
                     None => self.candidates.push(Candidate::new(c.tool, c.x, c.y, r, w, c.origin)),
                 }
@@ -975,7 +973,6 @@ impl Agent {
         let remembered = if m.solved { reward } else { self.cfg.failure_value.unwrap_or(reward) };
         self.observe(&c, remembered);
         self.tried.push((c.tool, c.x, c.y));
-        self.last = Some((c.tool, c.x, c.y));
         if !self.model.remembers() {
             // The next placement comes from a fresh batch of proposals.
             self.candidates.clear();
@@ -984,32 +981,24 @@ impl Agent {
             self.work.clear();
         } else {
             self.learn(c.tool, c.x, c.y, reward, true);
-            if self.model.remembers() && !self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
-                // Without imagination, the other tools at the failed spot are remembered at
-                // the reward just observed.
-                for k in 0..self.level.tools.len() {
-                    let fresh = k != c.tool && !self.candidates.iter().any(|o| o.is(k, c.x, c.y));
-                    if fresh && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
-                        self.learn(k, c.x, c.y, reward, true);
-                        self.remember(Candidate::new(
-                            k,
-                            c.x,
-                            c.y,
-                            reward,
-                            self.cfg.real_weight,
-                            Origin::Counterfactual,
-                        ));
-                    }
-                }
-            }
-            if self.model.remembers() && self.model.simulates() && self.attempts.len() < self.cfg.max_attempts {
-                // Under `Forget` a tool already tried at this spot is not imagined again; a
-                // memory that keeps tried actions imagines every other tool (pooling repeats).
+            if self.model.remembers() && self.attempts.len() < self.cfg.max_attempts {
+                // The other tools at the failed spot: imagined, or without imagination
+                // remembered at the reward just observed. Under `Forget` a tool already tried
+                // here is not imagined again; a memory that keeps tried actions imagines every
+                // other tool (pooling repeats).
                 let keep = self.cfg.memory != MemoryRule::Forget;
                 for k in 0..self.level.tools.len() {
-                    let fresh = k != c.tool && (keep || !self.was_tried(k, c.x, c.y));
-                    if fresh && self.checker.check(&self.level.tools[k].name, c.x, c.y).is_ok() {
-                        self.work.push_back(Work::Imagine { tool: k, x: c.x, y: c.y });
+                    if k == c.tool || self.checker.check(&self.level.tools[k].name, c.x, c.y).is_err() {
+                        continue;
+                    }
+                    if self.model.simulates() {
+                        if keep || !self.was_tried(k, c.x, c.y) {
+                            self.work.push_back(Work::Imagine { tool: k, x: c.x, y: c.y });
+                        }
+                    } else if !self.candidates.iter().any(|o| o.is(k, c.x, c.y)) {
+                        self.learn(k, c.x, c.y, reward, true);
+                        let w = self.cfg.real_weight;
+                        self.remember(Candidate::new(k, c.x, c.y, reward, w, Origin::Counterfactual));
                     }
                 }
             }

@@ -270,7 +270,7 @@ pub fn reward_with(m: &RunMeasure, baseline: Option<f64>, clamp: Clamp, norm: No
     if !base.is_finite() || !m.d_min.is_finite() {
         return 0.0;
     }
-    (1.0 - m.d_min / base.max(clamp.min_base)).clamp(clamp.floor.min(1.0), 1.0)
+    (1.0 - m.d_min / base.max(clamp.min_base)).clamp(floor, 1.0)
 }
 
 #[cfg(test)]
