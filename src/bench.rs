@@ -61,7 +61,7 @@ pub fn bench(rows: &[PlacementRow], cfg: &PhysicsConfig, now_ms: &dyn Fn() -> f6
     let mut cache = BTreeMap::new();
     for r in rows {
         if !cache.contains_key(&r.trial) {
-            let level = catalog::load(&r.trial).map_err(|source| ReplayError { line: r.line, source })?;
+            let level = catalog::load(&r.trial).map_err(|source| ReplayError::UnknownLevel { line: r.line, source })?;
             cache.insert(r.trial.clone(), level);
         }
         let level = &cache[&r.trial];

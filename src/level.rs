@@ -137,6 +137,35 @@ pub struct Tool {
     pub polys: Vec<Vec<Vec2>>,
 }
 
+impl Tool {
+    /// The tool's shape and size in words, for listings: "bar 80 x 10", "block 40 x 40",
+    /// "triangle 60 x 40", "5-sided 60 x 50", "disc 80 x 80" (a many-sided polygon),
+    /// "compound of 3, 70 x 50". Sizes are the bounding box in px.
+    pub fn describe(&self) -> String {
+        let pts = || self.polys.iter().flatten();
+        let (lo, hi) = pts().fold(
+            (Vec2::new(f64::INFINITY, f64::INFINITY), Vec2::new(f64::NEG_INFINITY, f64::NEG_INFINITY)),
+            |(lo, hi), v| (Vec2::new(lo.x.min(v.x), lo.y.min(v.y)), Vec2::new(hi.x.max(v.x), hi.y.max(v.y))),
+        );
+        let (w, h) = (hi.x - lo.x, hi.y - lo.y);
+        let size = format!("{} x {}", libm::round(w), libm::round(h));
+        match self.polys.as_slice() {
+            [p] => {
+                let on_box = |v: &Vec2| (v.x == lo.x || v.x == hi.x) && (v.y == lo.y || v.y == hi.y);
+                let kind = match p.len() {
+                    4 if p.iter().all(on_box) && w.max(h) >= 3.0 * w.min(h) => "bar".to_string(),
+                    4 if p.iter().all(on_box) => "block".to_string(),
+                    3 => "triangle".to_string(),
+                    n if n >= 12 => (if (w - h).abs() <= 0.05 * w.max(h) { "disc" } else { "oval" }).to_string(),
+                    n => format!("{n}-sided"),
+                };
+                format!("{kind} {size}")
+            }
+            ps => format!("compound of {}, {size}", ps.len()),
+        }
+    }
+}
+
 /// The name a placed tool takes in the world (goal conditions may refer to it).
 pub const PLACED: &str = "PLACED";
 

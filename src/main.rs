@@ -41,18 +41,31 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// List the built-in levels with their group and matched pair.
+    /// List the built-in levels with their group, matched pair and tools.
     Levels {
         #[arg(long)]
         json: bool,
     },
     /// Place one tool and print the outcome as JSON.
+    ///
+    /// Prints `{level, tool, x, y, outcome: {status, time_s, steps}, digest}`. `status` is
+    /// `solved`, `not_solved` or `invalid` (with the reason the placement was refused);
+    /// `time_s` is the level time (s) when the run ended (the goal held, every body at rest,
+    /// or the 20 s horizon); `steps` the physics steps computed. `digest` is a SHA-256 (first
+    /// 16 bytes, hex) of the recording interval `--every` and the bit patterns of every
+    /// dynamic body's pose at each recorded step: the same level, tool, position and physics
+    /// give the same digest natively and in wasm, and a different `--every` a different one.
+    #[command(verbatim_doc_comment)]
     Run {
-        /// A level id, or the path of a level file (.json).
+        /// A level id (`vtools levels`), or the path of a level file (.json).
         level: String,
+        /// The tool's name in the level file: obj1, obj2 or obj3 (`vtools levels` lists each
+        /// level's tools).
         tool: String,
+        /// Where the tool's origin goes: x in world px from the scene's left edge.
         #[arg(allow_hyphen_values = true)]
         x: f64,
+        /// y in world px from the scene's bottom edge (y points up, as in the level files).
         #[arg(allow_hyphen_values = true)]
         y: f64,
         /// Write the trajectory of every dynamic body (JSON) here.
@@ -74,6 +87,10 @@ enum Command {
         /// Write the placements whose outcome differs (CSV) here.
         #[arg(long, value_name = "FILE")]
         disagreements: Option<PathBuf>,
+        /// Leave out rows whose level or tool is unknown (each reported on stderr, counted in
+        /// the summary and `--json`) instead of stopping at the first.
+        #[arg(long)]
+        skip_bad: bool,
     },
     /// Time simulations of recorded placements (one thread).
     Bench {
@@ -219,11 +236,27 @@ fn run(cli: &Cli) -> Result<(), String> {
     let cfg = physics(cli)?;
     match &cli.command {
         Command::Levels { json } => {
+            let mut rows = Vec::new();
+            for e in catalog::ENTRIES {
+                let level = catalog::load(e.id).map_err(|err| err.to_string())?;
+                let tools: Vec<_> = level.tools.iter().map(|t| (t.name.clone(), t.describe())).collect();
+                rows.push((e, tools));
+            }
             if *json {
-                out!("{}", serde_json::to_string(catalog::ENTRIES).map_err(|e| e.to_string())?);
+                let docs: Vec<_> = rows
+                    .iter()
+                    .map(|(e, tools)| {
+                        let tools: Vec<_> =
+                            tools.iter().map(|(n, d)| serde_json::json!({"name": n, "shape": d})).collect();
+                        serde_json::json!({"id": e.id, "group": e.group, "pair": e.pair, "tools": tools})
+                    })
+                    .collect();
+                out!("{}", serde_json::Value::Array(docs));
             } else {
-                for e in catalog::ENTRIES {
-                    out!("{:<14} {:<11} {}", e.id, e.group.as_str(), e.pair.unwrap_or("-"));
+                out!("{:<14} {:<11} {:<11} tools", "level", "group", "pair");
+                for (e, tools) in &rows {
+                    let tools: Vec<_> = tools.iter().map(|(n, d)| format!("{n}: {d}")).collect();
+                    out!("{:<14} {:<11} {:<11} {}", e.id, e.group.as_str(), e.pair.unwrap_or("-"), tools.join(", "));
                 }
             }
         }
@@ -267,10 +300,17 @@ fn run(cli: &Cli) -> Result<(), String> {
             });
             out!("{doc}");
         }
-        Command::Replay { placements, json, disagreements } => {
+        Command::Replay { placements, json, disagreements, skip_bad } => {
             let rows = data::read_placements(&placements.display().to_string(), &read(placements)?)
                 .map_err(|e| e.to_string())?;
-            let rep = vtools::replay::replay(&rows, &cfg).map_err(|e| format!("{}: {e}", placements.display()))?;
+            let bad = if *skip_bad { vtools::replay::BadRows::Skip } else { vtools::replay::BadRows::Fail };
+            let rep = vtools::replay::replay(&rows, &cfg, bad).map_err(|e| format!("{}: {e}", placements.display()))?;
+            for e in &rep.skipped {
+                eprintln!("{}: skipped {e}", placements.display());
+            }
+            if !rep.skipped.is_empty() {
+                eprintln!("{}: {} row(s) skipped (--skip-bad)", placements.display(), rep.skipped.len());
+            }
             out!(
                 "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
                 "level",
@@ -331,6 +371,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                     serde_json::json!({
                         "total": o.total, "agree": o.agree, "rate": o.rate(), "success_rate": o.success_rate(),
                         "fail_rate": o.fail_rate(), "robust_rate": o.robust_rate(), "levels": levels,
+                        "skipped": rep.skipped.len(),
                     })
                 );
             }

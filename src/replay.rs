@@ -74,33 +74,85 @@ pub struct ReplayReport {
     pub levels: BTreeMap<String, Agreement>,
     pub disagreements: Vec<Disagreement>,
     pub has_robust: bool,
+    /// Rows left out under [`BadRows::Skip`], each with why.
+    #[serde(skip)]
+    pub skipped: Vec<ReplayError>,
 }
 
-/// An unknown level in a placement file, with its line.
+/// A row that names something the project does not have, with its line.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("line {line}: {source}")]
-pub struct ReplayError {
-    pub line: u64,
-    pub source: catalog::CatalogError,
+pub enum ReplayError {
+    #[error("line {line}: {source}")]
+    UnknownLevel { line: u64, source: catalog::CatalogError },
+    /// The level exists but has no such tool: the row is from another level or mistyped, and
+    /// counting it as a failed placement would bias the agreement silently.
+    #[error("line {line}: level '{level}' has no tool '{tool}' (it has {available})")]
+    UnknownTool { line: u64, level: String, tool: String, available: String },
+}
+
+/// What to do with a row whose level or tool is unknown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BadRows {
+    /// Stop at the first one.
+    Fail,
+    /// Leave it out and report it in [`ReplayReport::skipped`].
+    Skip,
+}
+
+/// The level (and its placement checker) of every row, checking each row's level and tool.
+/// Returns the rows to replay and the ones left out.
+fn resolve<'a>(
+    rows: &'a [PlacementRow],
+    bad: BadRows,
+) -> Result<(BTreeMap<&'a str, (Level, PlacementChecker)>, Vec<&'a PlacementRow>, Vec<ReplayError>), ReplayError> {
+    let mut levels: BTreeMap<&str, Option<(Level, PlacementChecker)>> = BTreeMap::new();
+    let mut keep = Vec::with_capacity(rows.len());
+    let mut skipped = Vec::new();
+    for r in rows {
+        let entry = levels.entry(r.trial.as_str()).or_insert_with(|| None);
+        let problem = if entry.is_none() {
+            match catalog::load(&r.trial) {
+                Ok(level) => {
+                    let checker = PlacementChecker::new(&level);
+                    *entry = Some((level, checker));
+                    None
+                }
+                Err(source) => Some(ReplayError::UnknownLevel { line: r.line, source }),
+            }
+        } else {
+            None
+        };
+        let problem = problem.or_else(|| {
+            let (level, _) = entry.as_ref()?;
+            (!level.tools.iter().any(|t| t.name == r.tool)).then(|| ReplayError::UnknownTool {
+                line: r.line,
+                level: r.trial.clone(),
+                tool: r.tool.clone(),
+                available: level.tools.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "),
+            })
+        });
+        match (problem, bad) {
+            (None, _) => keep.push(r),
+            (Some(e), BadRows::Fail) => return Err(e),
+            (Some(e), BadRows::Skip) => skipped.push(e),
+        }
+    }
+    let levels = levels.into_iter().filter_map(|(k, v)| Some((k, v?))).collect();
+    Ok((levels, keep, skipped))
 }
 
 /// Replays every row (in parallel natively). A placement our check refuses counts as a
-/// failure, as in the original re-run.
-pub fn replay(rows: &[PlacementRow], cfg: &PhysicsConfig) -> Result<ReplayReport, ReplayError> {
-    let mut levels: BTreeMap<&str, (Level, PlacementChecker)> = BTreeMap::new();
-    for r in rows {
-        if !levels.contains_key(r.trial.as_str()) {
-            let level = catalog::load(&r.trial).map_err(|source| ReplayError { line: r.line, source })?;
-            let checker = PlacementChecker::new(&level);
-            levels.insert(r.trial.as_str(), (level, checker));
-        }
-    }
-    let outcomes = crate::par::map(rows, |r| {
+/// failure, as in the original re-run; a row whose level or tool is unknown is an error, or
+/// is left out and reported with `BadRows::Skip`.
+pub fn replay(rows: &[PlacementRow], cfg: &PhysicsConfig, bad: BadRows) -> Result<ReplayReport, ReplayError> {
+    let (levels, rows, skipped) = resolve(rows, bad)?;
+    let outcomes = crate::par::map(&rows, |r: &&PlacementRow| {
         let (level, checker) = &levels[r.trial.as_str()];
         simulate_checked(checker, level, Some(&Action::new(r.tool.clone(), r.x, r.y)), cfg, None)
     });
-    let mut report = ReplayReport { has_robust: rows.iter().any(|r| r.robust.is_some()), ..Default::default() };
-    for (r, o) in rows.iter().zip(outcomes) {
+    let mut report =
+        ReplayReport { has_robust: rows.iter().any(|r| r.robust.is_some()), skipped, ..Default::default() };
+    for (&r, o) in rows.iter().zip(outcomes) {
         let ours = o.status.is_solved();
         report.overall.add(r.success_place, ours, r.robust);
         report.levels.entry(r.trial.clone()).or_default().add(r.success_place, ours, r.robust);

@@ -51,10 +51,16 @@ impl Status {
 pub struct Outcome {
     #[serde(flatten)]
     pub status: Status,
-    /// Level time at the end (s): when the goal was reached, or the horizon.
+    /// Level time at the end (s): when the goal was reached, or the horizon. Written rounded
+    /// to 1e-9 s (the level time is a sum of 0.1 s ticks, 7.1000000000000005 is tick 71).
+    #[serde(serialize_with = "serialize_level_time")]
     pub time_s: f64,
     /// Physics steps actually computed (fewer than the horizon when everything came to rest).
     pub steps: u32,
+}
+
+fn serialize_level_time<S: serde::Serializer>(t: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(if t.is_finite() { libm::round(t * 1e9) / 1e9 } else { *t })
 }
 
 /// Poses of the dynamic bodies, recorded every `every` physics steps (frame 0 = at load).

@@ -1,0 +1,91 @@
+//! What a new user of the command line meets: `replay`'s handling of rows it cannot replay,
+//! `run`'s printed level time and help, and `levels` listing each level's tools.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn cli(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_vtools")).args(args).output().unwrap();
+    (out.status.success(), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
+}
+
+fn temp_csv(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("vtools-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const HEADER: &str = "ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace\n";
+
+/// Two good Basic rows (a solution and a miss) around one bad row at line 3.
+fn with_bad_row(bad: &str) -> String {
+    format!("{HEADER}p,Basic,0,obj2,82,416,100,True,1,True\n{bad}\np,Basic,2,obj1,85,252,300,True,1,False\n")
+}
+
+#[test]
+fn replay_refuses_a_tool_the_level_does_not_have_with_its_line() {
+    let csv = temp_csv("tool.csv", &with_bad_row("p,Basic,1,obj9,82,416,200,True,1,True"));
+    let (ok, out, err) = cli(&["replay", "--placements", csv.to_str().unwrap()]);
+    assert!(!ok, "an unknown tool must not be counted as a disagreement: {out}");
+    assert!(err.contains("line 3") && err.contains("'obj9'") && err.contains("obj1, obj2, obj3"), "{err}");
+    assert!(err.contains("tool.csv"), "names the file: {err}");
+}
+
+#[test]
+fn replay_still_refuses_an_unknown_level_with_its_line() {
+    let csv = temp_csv("level.csv", &with_bad_row("p,Basik,1,obj1,82,416,200,True,1,True"));
+    let (ok, _, err) = cli(&["replay", "--placements", csv.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(err.contains("line 3") && err.contains("Basik"), "{err}");
+}
+
+#[test]
+fn replay_skip_bad_leaves_out_and_reports_each_bad_row() {
+    let csv = temp_csv("skip.csv", &with_bad_row("p,Basic,1,obj9,82,416,200,True,1,True"));
+    let (ok, out, err) = cli(&["replay", "--placements", csv.to_str().unwrap(), "--skip-bad", "--json"]);
+    assert!(ok, "{err}");
+    assert!(err.contains("skipped line 3") && err.contains("1 row(s) skipped"), "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!(v["skipped"], 1);
+    // The two good rows replay to their recorded outcomes.
+    assert_eq!((v["total"].as_u64(), v["agree"].as_u64()), (Some(2), Some(2)), "{v}");
+}
+
+#[test]
+fn run_prints_level_time_as_the_tick_it_is() {
+    // Level time is a float sum of 0.1 s ticks: tick 87 sums to 8.700000000000001.
+    let (ok, out, err) = cli(&["run", "Basic", "obj2", "82", "416"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["outcome"]["status"], "solved");
+    assert!(out.contains("\"time_s\":8.7,") || out.contains("\"time_s\":8.7}"), "{out}");
+}
+
+#[test]
+fn run_help_says_what_tool_x_y_and_the_digest_are() {
+    let (ok, out, _) = cli(&["run", "--help"]);
+    assert!(ok);
+    for needle in ["obj1, obj2 or obj3", "x in world px", "y in world px", "y points up", "--every"] {
+        assert!(out.contains(needle), "'{needle}' missing from run --help:\n{out}");
+    }
+    assert!(out.contains("digest") && out.contains("recording interval"), "{out}");
+}
+
+#[test]
+fn levels_lists_every_levels_tools() {
+    let (ok, out, _) = cli(&["levels"]);
+    assert!(ok);
+    let basic = out.lines().find(|l| l.starts_with("Basic ")).unwrap();
+    assert!(basic.contains("obj1: 4-sided 60 x 30") && basic.contains("obj3: bar 80 x 10"), "{basic}");
+    let (ok, out, _) = cli(&["levels", "--json"]);
+    assert!(ok);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let levels = v.as_array().unwrap();
+    assert_eq!(levels.len(), 32);
+    assert!(levels.iter().all(|l| l["tools"].as_array().map(|t| t.len()) == Some(3)), "three tools each");
+    let falling = levels.iter().find(|l| l["id"] == "Falling_A").unwrap();
+    assert_eq!(falling["tools"][1]["shape"], "disc 80 x 80");
+    assert_eq!(falling["tools"][2]["shape"], "compound of 5, 89 x 48");
+}
