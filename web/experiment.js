@@ -148,6 +148,8 @@ export class Experiment {
     Object.assign(this, o);
     this.store = new Store(`vtools:session:${this.ids.studyId ?? '-'}:${this.ids.pid}`);
     this.unlockTimer = 0;
+    /** A reload continues the session where it was (the error page says so). */
+    this.resumes = true;
   }
 
   // ----- state ------------------------------------------------------------------------

@@ -1,23 +1,69 @@
 // Free play: any level from the chooser, as often as wanted. Placements are logged in the same
-// row format as the experiment (in memory, downloadable from the footer), so the page can
-// also serve for piloting and demonstrations.
+// row format as the experiment (kept in localStorage, downloadable from the footer, cleared by
+// its "Clear" link), so the page can also serve for piloting and demonstrations.
 
-import { markTrialSolved, downloadLinks, safeName } from './log.js';
+import { Store, markTrialSolved, downloadLinks, safeName } from './log.js';
 
 const GROUP_LABELS = { intro: 'Introduction', practice: 'Practice', original: 'Original (experiment 1)',
   validation: 'Validation (experiment 2)' };
 const GROUP_ORDER = ['intro', 'practice', 'original', 'validation'];
 
 export class FreePlay {
-  constructor({ player, ui, levels, params }) {
+  constructor({ wasm, player, ui, levels, params, watch = false }) {
+    this.wasm = wasm;
     this.player = player;
     this.ui = ui;
     this.levels = levels;
     this.pid = params.get('participant') || params.get('PROLIFIC_PID') || 'freeplay';
+    // Free play resumes the log, not the level: a reload starts the chosen level afresh.
+    this.resumes = false;
+    this.store = new Store(`vtools:freeplay:${this.pid}`);
+    const saved = this.store.load();
+    this.rows = Array.isArray(saved?.rows) ? saved.rows : [];
+    this.events = Array.isArray(saved?.events) ? saved.events : [];
+    this.visits = Number.isInteger(saved?.visits) ? saved.visits : 0;
+    this.visit = null;
+    this.watch = watch;
+    this.completePending();
+    if (this.store.error) this.warn(`The placements of earlier visits: ${this.store.error}.`);
+  }
+
+  /** Placements whose run a reload cut off: their outcome is computed with the same
+   * (deterministic) simulation, RunEnd = interrupted; a level file from a URL is not at hand
+   * any more, so there SuccessPlace stays empty. */
+  completePending() {
+    const known = new Set(this.levels.map((l) => l.id));
+    for (const r of this.rows) {
+      if (r.RunEnd !== 'pending') continue;
+      r.RunEnd = 'interrupted';
+      r.SuccessPlace = null;
+      if (!known.has(r.Trial)) continue;
+      const g = new this.wasm.Game(r.Trial);
+      try {
+        const placed = g.place(r.Tool, r.PosX, r.PosY);
+        r.SuccessPlace = placed.valid && g.finish().status === 'solved';
+      } finally {
+        g.free();
+      }
+    }
+  }
+
+  save() {
+    const ok = this.store.save({ rows: this.rows, events: this.events, visits: this.visits });
+    this.warn(ok ? '' : `The placements ${this.store.error}: download them before leaving (links at the bottom).`);
+  }
+
+  warn(text) {
+    this.ui.warning.textContent = text;
+    this.ui.warning.hidden = !text;
+  }
+
+  clear() {
     this.rows = [];
     this.events = [];
-    this.visit = null;
-    this.visits = 0;
+    this.store.remove();
+    this.ui.dataCount.textContent = '0';
+    this.warn('');
   }
 
   start(initial, levelUrl) {
@@ -40,7 +86,19 @@ export class FreePlay {
     ui.chooserBox.hidden = false;
     sel.addEventListener('change', () => this.open(sel.value));
     downloadLinks(ui.dataLinks, () => this.doc(), () => `vtools_freeplay_${safeName(this.pid)}`);
+    const clear = document.createElement('button');
+    clear.type = 'button';
+    clear.className = 'link';
+    clear.id = 'data-clear';
+    clear.textContent = 'Clear';
+    clear.title = 'Forget the placements kept in this browser';
+    clear.addEventListener('click', () => {
+      if (confirm(`Forget the ${this.rows.length} placement(s) kept in this browser?`)) this.clear();
+    });
+    ui.dataLinks.append(clear);
     ui.dataLinks.hidden = false;
+    ui.dataLabel.textContent = this.watch ? 'Your placements:' : 'Placements:';
+    ui.dataCount.textContent = String(this.rows.length);
     this.player.onEvent = (type, d) => this.onPlayer(type, d);
     if (levelUrl) return this.openUrl(levelUrl);
     const known = this.levels.some((l) => l.id === initial);
@@ -91,6 +149,7 @@ export class FreePlay {
       StudyID: '', SessionID: '', Mode: 'free',
     });
     this.ui.dataCount.textContent = String(this.rows.length);
+    this.save();
   }
 
   onPlayer(type, d) {
@@ -113,8 +172,10 @@ export class FreePlay {
       }
     } else {
       this.event(type, { tool: d.tool, text: d.source ? `${d.source}; ${d.during}` : '' });
+      return;
     }
     this.ui.dataCount.textContent = String(this.rows.length);
+    this.save();
   }
 
   doc() {

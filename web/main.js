@@ -26,6 +26,8 @@ function fatal(err) {
   setStatus('error', `Something went wrong: ${msg}`);
   const page = $('page');
   $('game').hidden = true;
+  // Nothing of a level is on screen any more: no counter to read.
+  $('attempts-box').hidden = true;
   page.hidden = false;
   page.dataset.page = 'error';
   page.replaceChildren();
@@ -39,8 +41,11 @@ function fatal(err) {
   card.append(h, p);
   if (controller?.doc) {
     const q = document.createElement('p');
-    q.textContent = 'Your data so far is kept in this browser; reloading the page continues where you were. ' +
-      'You can also download it:';
+    q.textContent = controller.resumes
+      ? 'Your data so far is kept in this browser; reloading the page continues where you were. ' +
+        'You can also download it:'
+      : 'The placements of this session are kept in this browser (a reload keeps them for the download links ' +
+        'at the bottom of the page). You can also download them now:';
     const links = document.createElement('div');
     links.className = 'downloads';
     downloadLinks(links, () => controller.doc(), () => `vtools_${safeName(controller.state?.pid ?? controller.pid ?? 'data')}`);
@@ -125,8 +130,11 @@ async function boot() {
   const shell = {
     game: $('game'), page: $('page'), next: $('next-btn'), progress: $('progress'), title: $('title'),
     attemptsBox: $('attempts-box'), warning: $('warning'), chooser: $('level-chooser'), chooserBox: $('chooser-box'),
-    dataLinks: $('data-links'), dataCount: $('data-count'),
+    dataLinks: $('data-links'), dataCount: $('data-count'), dataLabel: $('data-label'),
   };
+  // Participants see no developer status line; free play and `debug=1` keep it. (The element
+  // stays: its data-state is what the tests wait on, and an error still shows on the page.)
+  if (p.get('experiment') === '1' && p.get('debug') !== '1') statusEl.dataset.quiet = '';
   if (p.get('experiment') === '1') {
     const { config, source } = await loadConfig(p, levels.map((l) => l.id));
     controller = new Experiment({
@@ -136,7 +144,7 @@ async function boot() {
     controller.start();
   } else {
     shell.dataLinks.parentElement.hidden = false;
-    controller = new FreePlay({ player, ui: shell, levels, params: p });
+    controller = new FreePlay({ wasm, player, ui: shell, levels, params: p, watch: Boolean(p.get('watch')) });
     if (p.get('watch')) {
       const { Watch } = await import('./watch.js');
       watch = new Watch({ wasm, human: player, params: p, speed: speed > 0 ? speed : 1, onFatal: fatal });

@@ -157,9 +157,15 @@ export class LevelPlayer {
     this.el.stage.closest('#game, .watch-game')?.classList.toggle('narrow', !wide);
     this.view.resize(size);
     this.tileCss = Math.floor((size * tileWorld) / this.scene.width);
+    if (!wide) {
+      // Under the scene the three tiles share its width (10 px gaps, style.css), so a level
+      // with large tools does not widen the page past a phone's screen.
+      this.tileCss = Math.max(24, Math.min(this.tileCss, Math.floor((size - 2 * 10) / 3 - tileChrome)));
+    }
     this.tileWorld = tileWorld;
-    // The palette column is as wide as a tile, so Reset and the hint line up under the tools.
-    this.el.tools.parentElement.style.width = wide ? `${this.tileCss + tileChrome}px` : '';
+    // The palette column is as wide as a tile, so Reset and the hint line up under the tools;
+    // under the scene, the palette row is as wide as the scene (Reset wraps below if need be).
+    this.el.tools.parentElement.style.width = wide ? `${this.tileCss + tileChrome}px` : `${size}px`;
     this.drawPalette();
     this.dirty = true;
     return size;
@@ -237,6 +243,8 @@ export class LevelPlayer {
     const r = this.guard(() => this.game.check(this.tool, x, y));
     if (!r) return;
     this.ghost = { polys: this.tiles.get(this.tool).polys, x, y, valid: r.valid, what: r.what };
+    // A refusal's tip is about the place it was refused at: gone once the pointer is somewhere valid.
+    if (r.valid) this.hideTip();
     this.el.canvas.dataset.ghost = r.valid ? 'valid' : 'invalid';
     this.el.canvas.style.cursor = r.valid ? 'crosshair' : 'not-allowed';
     this.dirty = true;
@@ -279,6 +287,7 @@ export class LevelPlayer {
     this.prevFrame = this.game.frame();
     this.steps = null;
     this.endPhase = null;
+    this.hideTip();
     this.setPhase('running');
     this.updateCounters();
     this.hint('Watch what happens. Press Reset to stop and try again.');
@@ -357,7 +366,12 @@ export class LevelPlayer {
     tip.textContent = text;
     tip.hidden = false;
     clearTimeout(this.tipTimer);
-    this.tipTimer = setTimeout(() => (tip.hidden = true), 2200);
+    this.tipTimer = setTimeout(() => this.hideTip(), 2200);
+  }
+
+  hideTip() {
+    clearTimeout(this.tipTimer);
+    this.el.tip.hidden = true;
   }
 
   // ----- the animation loop -----------------------------------------------------------

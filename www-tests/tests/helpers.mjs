@@ -56,7 +56,8 @@ export async function open(env, query = '', { ready = true } = {}) {
 }
 
 export async function waitReady(page, { ready = true } = {}) {
-  await page.waitForSelector('#status[data-state="ready"], #status[data-state="error"]', { timeout: 30000 });
+  // attached, not visible: participants' pages keep the status line out of sight.
+  await page.waitForSelector('#status[data-state="ready"], #status[data-state="error"]', { timeout: 30000, state: 'attached' });
   const state = await page.getAttribute('#status', 'data-state');
   if (ready && state !== 'ready') throw new Error(`page reported an error: ${await page.textContent('#status')}`);
   return state;
