@@ -3,7 +3,7 @@
 // each change, so a reload or a crash resumes at the same level with nothing lost.
 
 import { protocolSequence, listSequence, randomId } from './prng.js';
-import { Store, markTrialSolved, postWithRetry, jatosSubmit, downloadLinks, safeName } from './log.js';
+import { Store, markTrialSolved, completePending, postWithRetry, jatosSubmit, downloadLinks, safeName } from './log.js';
 
 export const DEFAULT_CONFIG = {
   title: 'Virtual Tools',
@@ -217,7 +217,7 @@ export class Experiment {
     if (this.store.error) this.warn(`Note: ${this.store.error}.`);
     if (stored && stored.v === 1 && stored.pid === this.ids.pid) {
       this.state = stored;
-      this.completePending();
+      completePending(this.wasm, this.state.rows);
       this.event('resume', { text: stored.phase });
       this.save();
     } else {
@@ -230,22 +230,6 @@ export class Experiment {
     this.player.speed = this.speedOverride ?? this.state.config.speed;
     this.player.autoResetMs = this.state.config.autoResetMs;
     this.show();
-  }
-
-  /** Placements whose run was cut short by a reload: their outcome is computed now with the
-   * same simulation (deterministic), marked RunEnd = interrupted. */
-  completePending() {
-    for (const r of this.state.rows) {
-      if (r.RunEnd !== 'pending') continue;
-      const g = new this.wasm.Game(r.Trial);
-      try {
-        const placed = g.place(r.Tool, r.PosX, r.PosY);
-        r.SuccessPlace = placed.valid && g.finish().status === 'solved';
-        r.RunEnd = 'interrupted';
-      } finally {
-        g.free();
-      }
-    }
   }
 
   show() {

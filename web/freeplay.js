@@ -2,7 +2,7 @@
 // row format as the experiment (kept in localStorage, downloadable from the footer, cleared by
 // its "Clear" link), so the page can also serve for piloting and demonstrations.
 
-import { Store, markTrialSolved, downloadLinks, safeName } from './log.js';
+import { Store, markTrialSolved, completePending, downloadLinks, safeName } from './log.js';
 
 const GROUP_LABELS = { intro: 'Introduction', practice: 'Practice', original: 'Original (experiment 1)',
   validation: 'Validation (experiment 2)' };
@@ -24,28 +24,9 @@ export class FreePlay {
     this.visits = Number.isInteger(saved?.visits) ? saved.visits : 0;
     this.visit = null;
     this.watch = watch;
-    this.completePending();
+    const known = new Set(levels.map((l) => l.id));
+    completePending(wasm, this.rows, (id) => known.has(id));
     if (this.store.error) this.warn(`The placements of earlier visits: ${this.store.error}.`);
-  }
-
-  /** Placements whose run a reload cut off: their outcome is computed with the same
-   * (deterministic) simulation, RunEnd = interrupted; a level file from a URL is not at hand
-   * any more, so there SuccessPlace stays empty. */
-  completePending() {
-    const known = new Set(this.levels.map((l) => l.id));
-    for (const r of this.rows) {
-      if (r.RunEnd !== 'pending') continue;
-      r.RunEnd = 'interrupted';
-      r.SuccessPlace = null;
-      if (!known.has(r.Trial)) continue;
-      const g = new this.wasm.Game(r.Trial);
-      try {
-        const placed = g.place(r.Tool, r.PosX, r.PosY);
-        r.SuccessPlace = placed.valid && g.finish().status === 'solved';
-      } finally {
-        g.free();
-      }
-    }
   }
 
   save() {

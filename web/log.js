@@ -32,6 +32,27 @@ export function markTrialSolved(rows, trialOrder) {
   for (const r of rows) if (r.TrialOrder === trialOrder) r.SuccessTrial = true;
 }
 
+/** Placements whose run a reload cut off (`RunEnd` pending): their outcome is computed now with
+ * the same (deterministic) simulation, `RunEnd = interrupted`. A level that cannot be loaded by
+ * id any more (a level file from a URL: `canLoad` false) keeps `SuccessPlace` empty. */
+export function completePending(wasm, rows, canLoad = () => true) {
+  for (const r of rows) {
+    if (r.RunEnd !== 'pending') continue;
+    r.RunEnd = 'interrupted';
+    if (!canLoad(r.Trial)) {
+      r.SuccessPlace = null;
+      continue;
+    }
+    const g = new wasm.Game(r.Trial);
+    try {
+      const placed = g.place(r.Tool, r.PosX, r.PosY);
+      r.SuccessPlace = placed.valid && g.finish().status === 'solved';
+    } finally {
+      g.free();
+    }
+  }
+}
+
 /** JSON in localStorage under one key, with loud failures (a full or disabled storage must
  * not silently lose data). */
 export class Store {
