@@ -8,11 +8,15 @@
 // event as soon as the last one is shown, except while a real attempt plays: the model "sees"
 // the outcome before it thinks on. Pause stops showing and asking at once (an event already
 // being computed is kept for the next Step); Step shows exactly one event.
+//
+// The overlay's layers (policy, samples, paths, attempts, rewards) are the panel's checkboxes,
+// kept in the link as `layers=`. Beside the scene the panel scrolls within the window; in a
+// narrow window (phone, portrait tablet) it goes under the scene and the page scrolls.
 
 import { LevelPlayer } from './play.js';
 import { AgentClient } from './agent-client.js';
 import { parseSeed, parseConfig } from './protocol.js';
-import { AgentOverlay, TOOL_COLORS } from './overlay.js';
+import { AgentOverlay, TOOL_COLORS, LAYERS } from './overlay.js';
 import { runDocument, runCSV } from './agent-log.js';
 import { download, safeName } from './log.js';
 
@@ -22,6 +26,10 @@ const IMAGINED = new Set(['prior_sample', 'proposal', 'simulated']);
 const REASONS = { threshold: 'its imagined reward passed the threshold', best: 'the best imagined action after T proposals',
   direct: 'a model without simulation acts on its proposals' };
 const fmt = (v, d = 1) => (Number.isFinite(v) ? v.toFixed(d) : '');
+// Layout (CSS px, as in style.css): #app's padding, the gaps, the side head and goal text above
+// a scene, the panel's width beside the scene and the narrowest scene column worth keeping
+// beside it (below that the panel goes under the scene).
+const PAD = 12, GAP = 16, HEADS = 32 + 32, PANEL_W = 340, MIN_COL = 440, MIN_SPLIT_COL = 300;
 
 export class Watch {
   /**
@@ -39,11 +47,13 @@ export class Watch {
       defaults: $('watch-defaults'), error: $('watch-error'), status: $('watch-status'), sims: $('watch-sims'),
       think: $('watch-think'), events: $('watch-events'), first: $('watch-first'), policy: $('watch-policy'),
       attempts: $('watch-attempts'), json: $('watch-json'), csv: $('watch-csv'), modelName: $('model-name'),
+      layers: [...$('watch-layers').querySelectorAll('input[data-layer]')],
     };
     document.body.classList.add('watch-mode');
     $('watch').hidden = false;
     // In split view the person's attempt counter sits above the person's scene.
     $('human-head').append($('attempts-box'));
+    this.labelPlacements();
     this.player = new LevelPlayer(wasm, {
       canvas: $('model-scene'), stage: $('model-stage'), banner: $('model-banner'), tip: $('model-tip'),
       tools: $('model-tools'), reset: null, attempts: $('model-attempt-count'), goalText: $('model-goal-text'), hint: null,
@@ -51,9 +61,10 @@ export class Watch {
       interactive: false, toolColors: TOOL_COLORS, speed,
       // Long enough to read the result, short enough not to dominate a run of 11 attempts.
       autoResetMs: Math.round(1200 / speed),
-      onEvent: (type, d) => this.onPlayer(type, d), onFatal,
+      onEvent: (type, d) => this.onPlayer(type, d), onFatal: (e) => this.playerFatal(e),
     });
     this.overlay = new AgentOverlay($('model-overlay'), $('model-scene'));
+    this.scene = null;
     this.client = new AgentClient({ onFatal: (m) => this.fail(m) });
     this.run = null;
     this.runSeq = 0;
@@ -61,6 +72,7 @@ export class Watch {
     this.level = null;
     this.params = params;
     this.bind();
+    this.initLayers();
     this.el.split.checked = params.get('watch') === 'split';
     this.applySplit();
     this.setState('loading');
@@ -86,6 +98,41 @@ export class Watch {
     this.fillDefaults();
     this.setState('idle');
     return info;
+  }
+
+  /** The footer counts the person's placements only (the model's are in the panel's logs). */
+  labelPlacements() {
+    const label = $('data-label');
+    if (label) label.textContent = 'Your placements:';
+    $('data-box')?.setAttribute('title', "Only a person's placements (side by side); the model's attempts are in the panel and its logs.");
+  }
+
+  /** The overlay's layers from `layers=` (names from LAYERS, comma-separated; absent: all). */
+  initLayers() {
+    const want = this.params.get('layers');
+    if (want != null) {
+      const names = new Set(want.split(',').map((n) => n.trim()));
+      for (const b of this.el.layers) b.checked = names.has(b.dataset.layer);
+    }
+    for (const b of this.el.layers) b.addEventListener('change', () => this.applyLayers(true));
+    this.applyLayers(false);
+  }
+
+  applyLayers(keepInUrl) {
+    const on = this.el.layers.filter((b) => b.checked).map((b) => b.dataset.layer);
+    this.overlay.setLayers(on);
+    if (!keepInUrl) return;
+    const url = new URL(location.href);
+    if (LAYERS.every((l) => on.includes(l))) url.searchParams.delete('layers');
+    else url.searchParams.set('layers', on.join(','));
+    url.search = url.searchParams.toString().replace(/%2C/g, ','); // layers=policy,paths
+    history.replaceState(null, '', url);
+  }
+
+  /** The model's player failed: while loading a level, the level is broken (see loadScene). */
+  playerFatal(e) {
+    if (this.loadingScene) this.loadError = e;
+    else this.onFatal(e);
   }
 
   bind() {
@@ -121,29 +168,75 @@ export class Watch {
     this.discard();
     this.level = typeof spec === 'string' ? { id: spec, name: spec } : { file: spec.file, json: spec.json, name: spec.file.replace(/\.json$/i, '') };
     this.loadScene();
+    this.showInChooser();
+    // A level that cannot be read: the page's error says why; no empty scene and panel under it.
+    $('watch').hidden = !this.scene;
     this.renderPanel();
     this.setState(this.state === 'loading' ? 'loading' : 'idle');
     this.layout();
   }
 
-  /** The level at rest in the model's Game (attempt counter 0) and an empty overlay. */
+  /** The level at rest in the model's Game (attempt counter 0) and an empty overlay. A level
+   * that cannot be read leaves no scene (this.scene null, level.broken the message). */
   loadScene() {
     const l = this.level;
-    this.player.load(l.json != null ? { file: l.file, json: l.json } : l.id);
-    this.overlay.setScene(this.player.staticScene);
+    this.loadError = null;
+    this.loadingScene = true;
+    try {
+      this.player.load(l.json != null ? { file: l.file, json: l.json } : l.id);
+    } finally {
+      this.loadingScene = false;
+    }
+    this.scene = this.loadError ? null : this.player.staticScene;
+    this.overlay.setScene(this.scene);
+    if (this.loadError) {
+      l.broken = this.loadError.message ?? String(this.loadError);
+      // The person's player loads the same level first and has reported its error already;
+      // say it once (a second report would be a second console error of the same fault).
+      if (this.human.game) this.onFatal(this.loadError);
+    }
   }
 
+  /** A level file is not in the chooser's list: name it there (marked broken if it is). */
+  showInChooser() {
+    const sel = $('level-chooser');
+    if (!sel) return;
+    let opt = sel.querySelector('option[data-watch-file]');
+    const l = this.level;
+    if (l.file == null) {
+      opt?.remove();
+      return;
+    }
+    if (!opt) {
+      opt = document.createElement('option');
+      opt.dataset.watchFile = '';
+      opt.value = '';
+      opt.disabled = true;
+      sel.prepend(opt);
+    }
+    opt.textContent = l.broken ? `${l.name} (broken file)` : `${l.name} (file)`;
+    opt.selected = true;
+  }
+
+  /** Scene sizes for the window: the panel beside the scene(s), or under them when the window
+   * is too narrow for both (phones, portrait tablets), the scene then scaled to the width. */
   layout() {
-    const header = Math.ceil($('topbar').getBoundingClientRect().bottom);
-    const footer = Math.ceil($('footer').getBoundingClientRect().height);
-    const panel = Math.ceil(this.el.panel.getBoundingClientRect().width);
-    const pad = 12, gap = 16, heads = 32 + 32; // side head + goal text (style.css)
+    const app = $('app');
     const split = this.el.split.checked;
-    const width = window.innerWidth - 2 * pad - panel - gap;
-    const height = window.innerHeight - header - footer - heads - 3 * pad;
-    const col = { width: split ? (width - gap) / 2 : width, height };
+    const minCol = split ? 2 * MIN_SPLIT_COL + GAP : MIN_COL;
+    const stacked = window.innerWidth - 2 * PAD - PANEL_W - GAP < minCol;
+    document.body.classList.toggle('watch-stacked', stacked);
+    const width = app.clientWidth - 2 * PAD - (stacked ? 0 : PANEL_W + GAP);
+    const height = app.clientHeight - HEADS - 3 * PAD;
+    // Stacked: on a phone each scene is as wide as the window (its tools under it); wider, a
+    // scene takes about 60% of the height (its tools beside it), so that the panel starts in view.
+    const col = stacked
+      ? { width, height: Math.max(240, Math.min(height, width < 560 ? width * 1.3 : Math.max(360, 0.62 * height))) }
+      : { width: split ? (width - GAP) / 2 : width, height };
+    // Beside the scene the panel scrolls within the window; under it, the page scrolls.
+    this.el.panel.style.maxHeight = stacked ? '' : `${Math.max(200, app.clientHeight - 2 * PAD)}px`;
     if (split) this.human.layout(col);
-    this.player.layout(col);
+    if (this.scene) this.player.layout(col);
     this.overlay.invalidate();
   }
 
@@ -155,12 +248,13 @@ export class Watch {
     e.panel.dataset.state = s;
     const run = this.run;
     const idle = s === 'idle';
+    const level = !!this.scene; // nothing to run on a level that could not be read
     e.form.disabled = !idle;
-    e.start.disabled = !(idle || s === 'paused');
+    e.start.disabled = !level || !(idle || s === 'paused');
     e.start.textContent = s === 'paused' ? 'Resume' : 'Start';
     e.pause.disabled = s !== 'running';
-    e.step.disabled = !(idle || s === 'paused');
-    e.reset.disabled = s === 'loading' || (idle && !run);
+    e.step.disabled = !level || !(idle || s === 'paused');
+    e.reset.disabled = !level || s === 'loading' || (idle && !run);
     e.json.disabled = !run?.created;
     e.csv.disabled = !run?.finished || run.queue.length > 0;
     e.csv.title = e.csv.disabled ? 'The CSV has TotalAttempts, known when the run is over.' : '';
@@ -194,6 +288,7 @@ export class Watch {
   }
 
   reset() {
+    if (!this.scene) return;
     this.discard();
     this.loadScene();
     this.renderPanel();
@@ -211,6 +306,7 @@ export class Watch {
 
   /** Reads the form and asks the worker for an agent; false (with a message) on bad input. */
   begin(state) {
+    if (!this.scene) return false;
     this.hideError();
     const seed = parseSeed(this.el.seed.value);
     if (seed.error) return this.showError(seed.error), false;
@@ -373,7 +469,7 @@ export class Watch {
     e.think.textContent = `${(think / 1000).toFixed(2)} s`;
     e.events.textContent = run ? String(run.events.length) : '0';
     e.first.textContent = run?.firstPlacementMs != null ? `${(run.firstPlacementMs / 1000).toFixed(2)} s` : '–';
-    const tools = this.player.staticScene?.tools ?? [];
+    const tools = this.scene?.tools ?? [];
     const toolNo = (name) => tools.findIndex((t) => t.name === name);
     const swatch = (name) => {
       const s = document.createElement('span');
