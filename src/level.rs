@@ -300,6 +300,17 @@ impl Json {
     }
 }
 
+/// The largest number a level may hold (px, px/s, px/s^2, material constants). Published levels
+/// stay under 1,000; beyond 1e6 the physics' f32 loses sub-pixel precision and products such as
+/// mass x velocity overflow to infinity.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+
+/// At most this many points in one polygon, container or goal (published levels: 30), and this
+/// many objects in a level (published: under 30). They bound the cost of a step, and so the time
+/// 20 s of simulation can take.
+pub const MAX_VERTICES: usize = 1000;
+pub const MAX_OBJECTS: usize = 200;
+
 struct Parser<'a> {
     file: &'a str,
 }
@@ -324,8 +335,9 @@ impl Parser<'_> {
     fn entries<'j>(&self, v: &'j Json, loc: &str) -> R<&'j [(String, Json)]> {
         match v {
             Json::Object(kv) => {
-                for (i, (k, _)) in kv.iter().enumerate() {
-                    if kv[..i].iter().any(|(k2, _)| k2 == k) {
+                let mut seen = std::collections::HashSet::with_capacity(kv.len());
+                for (k, _) in kv {
+                    if !seen.insert(k.as_str()) {
                         return self.err(&format!("{loc}.{k}"), format!("duplicate name '{k}'"));
                     }
                 }
@@ -337,7 +349,10 @@ impl Parser<'_> {
 
     fn number(&self, v: &Json, loc: &str) -> R<f64> {
         match v {
-            Json::Number(n) if n.is_finite() => Ok(*n),
+            Json::Number(n) if n.is_finite() && n.abs() <= MAX_MAGNITUDE => Ok(*n),
+            Json::Number(n) if n.is_finite() => {
+                self.err(loc, format!("{n} is out of range (at most {MAX_MAGNITUDE:e} in magnitude)"))
+            }
             Json::Number(_) => self.err(loc, "number is not finite"),
             other => self.err(loc, format!("expected a number, got {}", other.kind())),
         }
@@ -375,6 +390,10 @@ impl Parser<'_> {
     }
 
     fn points(&self, v: &Json, loc: &str) -> R<Vec<Vec2>> {
+        let n = self.array(v, loc)?.len();
+        if n > MAX_VERTICES {
+            return self.err(loc, format!("too many points ({n}; at most {MAX_VERTICES})"));
+        }
         self.array(v, loc)?.iter().enumerate().map(|(i, p)| self.point(p, &format!("{loc}[{i}]"))).collect()
     }
 
@@ -391,7 +410,7 @@ impl Parser<'_> {
     fn coerced_number(&self, v: &Json, loc: &str) -> R<f64> {
         match v {
             Json::String(s) => match s.trim().parse::<f64>() {
-                Ok(x) if x.is_finite() => Ok(x),
+                Ok(x) if x.is_finite() => self.number(&Json::Number(x), loc),
                 _ => self.err(loc, format!("expected a number, got the string '{s}'")),
             },
             other => self.number(other, loc),
@@ -442,7 +461,11 @@ impl Parser<'_> {
         };
 
         let mut objects = Vec::new();
-        for (name, o) in self.entries(self.field(world, "world", "objects")?, "world.objects")? {
+        let entries = self.entries(self.field(world, "world", "objects")?, "world.objects")?;
+        if entries.len() > MAX_OBJECTS {
+            return self.err("world.objects", format!("too many objects ({}; at most {MAX_OBJECTS})", entries.len()));
+        }
+        for (name, o) in entries {
             if name == PLACED {
                 return self.err(&format!("world.objects.{name}"), "the name PLACED is reserved for the placed tool");
             }

@@ -212,7 +212,7 @@ fn load_level(arg: &str) -> Result<vtools::Level, String> {
 fn physics(cli: &Cli) -> Result<PhysicsConfig, String> {
     match &cli.physics {
         None => Ok(PhysicsConfig::default()),
-        Some(p) => serde_json::from_str(&read(p)?).map_err(|e| format!("{}: {e}", p.display())),
+        Some(p) => PhysicsConfig::from_json(&read(p)?).map_err(|e| format!("{}: {e}", p.display())),
     }
 }
 

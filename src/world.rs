@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 /// numbers were swept against the outcomes of all 6,547 recorded human placements and against
 /// frame-by-frame reference trajectories (see the README's physics section).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PhysicsConfig {
     /// Physics step (s). The original engine's basic time step `bts`.
     pub dt: f64,
@@ -117,6 +117,81 @@ impl Default for PhysicsConfig {
             touch_distance: 0.1,
             sleeping: false,
         }
+    }
+}
+
+/// A physics setting that cannot be simulated, naming the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PhysicsConfigError {
+    #[error("physics config: {0}")]
+    Json(String),
+    #[error("physics config: {field} = {value} is out of range ({range})")]
+    Range { field: &'static str, value: String, range: &'static str },
+}
+
+impl PhysicsConfig {
+    /// Reads any subset of the fields (JSON; the rest keep their defaults) and checks them.
+    pub fn from_json(text: &str) -> Result<PhysicsConfig, PhysicsConfigError> {
+        // The error names the field (`dt: invalid type: string ...`), not only a column.
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let cfg: PhysicsConfig =
+            serde_path_to_error::deserialize(de).map_err(|e| PhysicsConfigError::Json(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Every setting finite and within a range the stepping loop can run: a run then ends after
+    /// at most `horizon_s / tick_s` ticks (at most 100,000) of `steps_per_tick` steps each.
+    pub fn validate(&self) -> Result<(), PhysicsConfigError> {
+        fn real(field: &'static str, v: f64, lo: f64, hi: f64, range: &'static str) -> Result<(), PhysicsConfigError> {
+            if v.is_finite() && v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(PhysicsConfigError::Range { field, value: v.to_string(), range })
+            }
+        }
+        fn count(field: &'static str, v: u64, lo: u64, hi: u64, range: &'static str) -> Result<(), PhysicsConfigError> {
+            if v >= lo && v <= hi {
+                Ok(())
+            } else {
+                Err(PhysicsConfigError::Range { field, value: v.to_string(), range })
+            }
+        }
+        let f = |v: f32| f64::from(v);
+        real("dt", self.dt, 1e-6, 1.0, "1e-6 to 1 s")?;
+        count("steps_per_tick", self.steps_per_tick.into(), 1, 1000, "1 to 1000")?;
+        real("tick_s", self.tick_s, 1e-3, 10.0, "1e-3 to 10 s")?;
+        real("horizon_s", self.horizon_s, 0.0, 3600.0, "0 to 3600 s")?;
+        if self.horizon_s / self.tick_s > 100_000.0 {
+            return Err(PhysicsConfigError::Range {
+                field: "horizon_s",
+                value: self.horizon_s.to_string(),
+                range: "at most 100,000 ticks of tick_s",
+            });
+        }
+        real("length_unit", f(self.length_unit), 1e-3, 1e6, "1e-3 to 1e6")?;
+        count("solver_iterations", self.solver_iterations as u64, 1, 100, "1 to 100")?;
+        count("pgs_iterations", self.pgs_iterations as u64, 1, 1000, "1 to 1000")?;
+        count("stabilization_iterations", self.stabilization_iterations as u64, 0, 1000, "0 to 1000")?;
+        real("contact_frequency", f(self.contact_frequency), 1e-3, 1e6, "1e-3 to 1e6 Hz")?;
+        real("contact_damping", f(self.contact_damping), 0.0, 1e6, "0 to 1e6")?;
+        real("warmstart_coefficient", f(self.warmstart_coefficient), 0.0, 1.0, "0 to 1")?;
+        real("normalized_prediction_distance", f(self.normalized_prediction_distance), 0.0, 100.0, "0 to 100")?;
+        real("normalized_max_corrective_velocity", f(self.normalized_max_corrective_velocity), 0.0, 1e6, "0 to 1e6")?;
+        real(
+            "normalized_contact_recycle_distance",
+            f(self.normalized_contact_recycle_distance),
+            0.0,
+            100.0,
+            "0 to 100",
+        )?;
+        real("polygon_inset", self.polygon_inset, 0.0, 1.0, "0 to 1 px")?;
+        count("ccd_substeps", self.ccd_substeps as u64, 0, 100, "0 to 100")?;
+        real("contact_slop", f(self.contact_slop), 0.0, 100.0, "0 to 100 px")?;
+        real("rest_speed", self.rest_speed, 0.0, 1e6, "0 to 1e6 px/s")?;
+        count("rest_ticks", self.rest_ticks.into(), 0, 100_000, "0 to 100,000")?;
+        real("touch_distance", self.touch_distance, 0.0, 100.0, "0 to 100 px")?;
+        Ok(())
     }
 }
 

@@ -63,6 +63,8 @@ pub enum AgentError {
     Catalog(#[from] CatalogError),
     #[error(transparent)]
     Data(#[from] DataError),
+    #[error(transparent)]
+    Physics(#[from] crate::world::PhysicsConfigError),
 }
 
 /// Every parameter of the model, with the defaults of `shared/notes/ssup.md` (parameters
@@ -305,7 +307,9 @@ impl Default for AgentConfig {
 impl AgentConfig {
     /// Parses a JSON config; missing fields take their defaults, unknown fields are errors.
     pub fn from_json(text: &str) -> Result<AgentConfig, AgentError> {
-        let c: AgentConfig = serde_json::from_str(text).map_err(|e| AgentError::Config(e.to_string()))?;
+        // The error names the field (`imagination.rest_ticks: invalid type: ...`).
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let c: AgentConfig = serde_path_to_error::deserialize(de).map_err(|e| AgentError::Config(e.to_string()))?;
         c.validate()?;
         Ok(c)
     }
@@ -338,32 +342,32 @@ impl AgentConfig {
         if self.learning_rate_real.is_some_and(|v| !(v.is_finite() && v >= 0.0)) {
             return bad("learning_rate_real must be finite and >= 0");
         }
-        let finite = [
-            self.threshold,
-            self.learning_rate,
-            self.max_step,
-            self.prior_x_margin,
-            self.x_margin_right(),
-            self.prior_x_tail_sd,
-            self.prior_y_sd,
-            self.prior_slide_step,
-            self.prior_clearance,
-            self.policy_mean[0],
-            self.policy_mean[1],
-            self.sd_direction,
-            self.sd_elasticity,
-            self.reward_floor,
-            self.reward_min_base,
+        // Each number finite and on its side of zero; the message names the field.
+        let checks: [(&str, f64, f64); 15] = [
+            ("threshold", self.threshold, f64::NEG_INFINITY),
+            ("learning_rate", self.learning_rate, 0.0),
+            ("max_step", self.max_step, f64::NEG_INFINITY),
+            ("prior_x_margin", self.prior_x_margin, f64::NEG_INFINITY),
+            ("prior_x_margin_right", self.x_margin_right(), f64::NEG_INFINITY),
+            ("prior_x_tail_sd", self.prior_x_tail_sd, 0.0),
+            ("prior_y_sd", self.prior_y_sd, f64::MIN_POSITIVE),
+            ("prior_slide_step", self.prior_slide_step, 0.0),
+            ("prior_clearance", self.prior_clearance, 0.0),
+            ("policy_mean[0]", self.policy_mean[0], f64::NEG_INFINITY),
+            ("policy_mean[1]", self.policy_mean[1], f64::NEG_INFINITY),
+            ("sd_direction", self.sd_direction, f64::NEG_INFINITY),
+            ("sd_elasticity", self.sd_elasticity, f64::NEG_INFINITY),
+            ("reward_floor", self.reward_floor, f64::NEG_INFINITY),
+            ("reward_min_base", self.reward_min_base, f64::MIN_POSITIVE),
         ];
-        if finite.iter().any(|v| !v.is_finite())
-            || self.learning_rate < 0.0
-            || self.prior_y_sd <= 0.0
-            || self.prior_x_tail_sd < 0.0
-            || self.prior_slide_step < 0.0
-            || self.prior_clearance < 0.0
-            || self.reward_min_base <= 0.0
-        {
-            return bad("parameters must be finite, learning_rate >= 0, prior_y_sd > 0, prior_slide_step >= 0, prior_clearance >= 0, prior_x_tail_sd >= 0 and reward_min_base > 0");
+        for (name, v, min) in checks {
+            if !v.is_finite() {
+                return Err(AgentError::Config(format!("{name} must be finite, got {v}")));
+            }
+            if v < min {
+                let side = if min > 0.0 { "positive" } else { ">= 0" };
+                return Err(AgentError::Config(format!("{name} must be {side}, got {v}")));
+            }
         }
         self.imagination.validate()
     }
@@ -606,6 +610,8 @@ impl Agent {
         physics: PhysicsConfig,
     ) -> Result<Agent, AgentError> {
         cfg.validate()?;
+        physics.validate()?;
+        cfg.imagination.apply(&physics).validate()?;
         if level.tools.is_empty() {
             return Err(AgentError::NoTools { level: level.id.clone() });
         }
@@ -628,15 +634,11 @@ impl Agent {
         // sampler finds no place, `sample_tool` falls back to uniform draws).
         let uniform = Proposer::Uniform { width: level.dims.x, height: level.dims.y };
         for t in &level.tools {
-            let tries = cfg.max_resample * 10;
+            let tries = cfg.max_resample.saturating_mul(10);
             if proposer.sample_valid(&mut rng, &checker, &t.name, tries).is_none()
                 && uniform.sample_valid(&mut rng, &checker, &t.name, tries).is_none()
             {
-                return Err(AgentError::NoValidPlacement {
-                    level: level.id.clone(),
-                    tool: t.name.clone(),
-                    tries: cfg.max_resample * 10,
-                });
+                return Err(AgentError::NoValidPlacement { level: level.id.clone(), tool: t.name.clone(), tries });
             }
         }
         let policy = Policy::with_param(
