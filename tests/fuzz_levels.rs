@@ -160,12 +160,17 @@ fn damage(text: &str, d: &TextDamage) -> String {
         TextDamage::BadNumber(n, k) => {
             let bad = ["NaN", "Infinity", "-Infinity", "1e999", "-1e999", "0x10", "1.", "--1"][*k as usize % 8];
             let digits: Vec<usize> = text.match_indices(|c: char| c.is_ascii_digit()).map(|(i, _)| i).collect();
-            let at = digits[n % digits.len()];
+            let Some(&at) = digits.get(n % digits.len().max(1)) else {
+                return text.to_string();
+            };
             let end = at + text[at..].find(|c: char| !c.is_ascii_digit() && c != '.' && c != 'e').unwrap_or(0);
             format!("{}{}{}", &text[..at], bad, &text[end..])
         }
         TextDamage::DuplicateKey => {
-            let i = text.find("\"objects\": {").or_else(|| text.find("\"objects\":{")).unwrap();
+            // (A mutation may have turned "objects" into something else: nothing to duplicate.)
+            let Some(i) = text.find("\"objects\": {").or_else(|| text.find("\"objects\":{")) else {
+                return text.to_string();
+            };
             let open = i + text[i..].find('{').unwrap() + 1;
             let rest = &text[open..];
             // The first entry: up to the comma that ends it at depth 0.
@@ -191,7 +196,10 @@ fn damage(text: &str, d: &TextDamage) -> String {
         }
         TextDamage::DeepNesting(n) => {
             let colons: Vec<usize> = text.match_indices(':').map(|(i, _)| i).collect();
-            let at = colons[n % colons.len()] + 1;
+            let Some(&colon) = colons.get(n % colons.len().max(1)) else {
+                return text.to_string();
+            };
+            let at = colon + 1;
             format!("{}{}{}{}", &text[..at], "[".repeat(100_000), "]".repeat(100_000), skip_value(&text[at..]))
         }
         TextDamage::None => text.to_string(),
@@ -298,7 +306,7 @@ fn mutated_levels_parse_or_name_the_place_and_accepted_ones_simulate() {
         text_damage(),
         (0u8..3, 0.0f64..600.0, 0.0f64..600.0),
     );
-    let mut run = runner(300);
+    let mut run = runner(1000);
     let result = run.run(&strategy, |(li, path, m, d, (tool, x, y))| {
         let (file, value) = &levels[li];
         let mut v = value.clone();
