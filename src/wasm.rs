@@ -18,6 +18,15 @@ fn err(e: impl std::fmt::Display) -> JsError {
     JsError::new(&e.to_string())
 }
 
+/// A string argument. Parameters are taken as `JsValue`, not `&str`: wasm-bindgen's glue does
+/// not check the type of a `&str` argument, and a number passed there read out of bounds.
+fn text(v: &JsValue, what: &str) -> Result<String, JsError> {
+    v.as_string().ok_or_else(|| {
+        let kind = v.js_typeof().as_string().unwrap_or_default();
+        JsError::new(&format!("{what} must be a string, got {}", if v.is_null() { "null" } else { &kind }))
+    })
+}
+
 /// The built-in levels: `[{id, group, pair}]`.
 #[wasm_bindgen]
 pub fn levels() -> Result<JsValue, JsError> {
@@ -27,9 +36,9 @@ pub fn levels() -> Result<JsValue, JsError> {
 /// Simulates one placement with the default physics; returns the outcome and the digest of
 /// the trajectory recorded every `every` steps.
 #[wasm_bindgen(js_name = runPlacement)]
-pub fn run_placement(level: &str, tool: &str, x: f64, y: f64, every: u32) -> Result<JsValue, JsError> {
-    let lv = catalog::load(level).map_err(err)?;
-    let action = simulate::Action::new(tool, x, y);
+pub fn run_placement(level: JsValue, tool: JsValue, x: f64, y: f64, every: u32) -> Result<JsValue, JsError> {
+    let lv = catalog::load(&text(&level, "level")?).map_err(err)?;
+    let action = simulate::Action::new(text(&tool, "tool")?, x, y);
     let (outcome, traj) = simulate::simulate_recorded(&lv, Some(&action), &crate::PhysicsConfig::default(), every);
     to_js(&serde_json::json!({ "outcome": outcome, "digest": traj.digest() }))
 }
@@ -44,14 +53,16 @@ pub struct Game {
 impl Game {
     /// A built-in level by id.
     #[wasm_bindgen(constructor)]
-    pub fn new(level: &str) -> Result<Game, JsError> {
-        Ok(Game { inner: scene::Game::from_id(level, &crate::PhysicsConfig::default()).map_err(err)? })
+    pub fn new(level: JsValue) -> Result<Game, JsError> {
+        let level = text(&level, "level")?;
+        Ok(Game { inner: scene::Game::from_id(&level, &crate::PhysicsConfig::default()).map_err(err)? })
     }
 
     /// A level file's text (the authors' schema); `file` names it in error messages.
     #[wasm_bindgen(js_name = fromJson)]
-    pub fn from_json(file: &str, json: &str) -> Result<Game, JsError> {
-        Ok(Game { inner: scene::Game::from_json(file, json, &crate::PhysicsConfig::default()).map_err(err)? })
+    pub fn from_json(file: JsValue, json: JsValue) -> Result<Game, JsError> {
+        let (file, json) = (text(&file, "file")?, text(&json, "level file text")?);
+        Ok(Game { inner: scene::Game::from_json(&file, &json, &crate::PhysicsConfig::default()).map_err(err)? })
     }
 
     /// Everything to draw: `{id, width, height, background, objects, blocks, tools, goal,
@@ -61,13 +72,13 @@ impl Game {
     }
 
     /// `{valid, reason, what}`: the placement check the simulation uses.
-    pub fn check(&self, tool: &str, x: f64, y: f64) -> Result<JsValue, JsError> {
-        to_js(&self.inner.check(tool, x, y))
+    pub fn check(&self, tool: JsValue, x: f64, y: f64) -> Result<JsValue, JsError> {
+        to_js(&self.inner.check(&text(&tool, "tool")?, x, y))
     }
 
     /// Places a tool and starts the run; `{valid, reason, what}` (a refusal changes nothing).
-    pub fn place(&mut self, tool: &str, x: f64, y: f64) -> Result<JsValue, JsError> {
-        to_js(&self.inner.place(tool, x, y).map_err(err)?)
+    pub fn place(&mut self, tool: JsValue, x: f64, y: f64) -> Result<JsValue, JsError> {
+        to_js(&self.inner.place(&text(&tool, "tool")?, x, y).map_err(err)?)
     }
 
     /// One 0.1 s tick: `{phase: idle|running|solved|failed, time, ticks}`.
@@ -134,9 +145,9 @@ pub struct AgentHandle {
 
 /// The parts every constructor shares: model name and config text (any subset of the fields
 /// of `AgentConfig`, unknown fields refused), then the core's constructor.
-fn new_agent(lv: level::Level, model: &str, config_json: &str, seed: u64) -> Result<AgentHandle, JsError> {
-    let model: agent::Model = model.parse().map_err(err)?;
-    let cfg = agent::AgentConfig::from_json(config_json).map_err(err)?;
+fn new_agent(lv: level::Level, model: &JsValue, config_json: &JsValue, seed: u64) -> Result<AgentHandle, JsError> {
+    let model: agent::Model = text(model, "model")?.parse().map_err(err)?;
+    let cfg = agent::AgentConfig::from_json(&text(config_json, "config")?).map_err(err)?;
     Ok(AgentHandle { inner: agent::Agent::new(lv, model, cfg, seed).map_err(err)? })
 }
 
@@ -144,20 +155,21 @@ fn new_agent(lv: level::Level, model: &str, config_json: &str, seed: u64) -> Res
 impl AgentHandle {
     /// A run on a built-in level; `seed` is a u64 (a BigInt in JS), as `vtools agent --seed`.
     #[wasm_bindgen(constructor)]
-    pub fn new(level: &str, model: &str, config_json: &str, seed: u64) -> Result<AgentHandle, JsError> {
-        new_agent(catalog::load(level).map_err(err)?, model, config_json, seed)
+    pub fn new(level: JsValue, model: JsValue, config_json: JsValue, seed: u64) -> Result<AgentHandle, JsError> {
+        new_agent(catalog::load(&text(&level, "level")?).map_err(err)?, &model, &config_json, seed)
     }
 
     /// A run on a level file's text (the authors' schema); `file` names it in error messages.
     #[wasm_bindgen(js_name = fromJson)]
     pub fn from_json(
-        file: &str,
-        json: &str,
-        model: &str,
-        config_json: &str,
+        file: JsValue,
+        json: JsValue,
+        model: JsValue,
+        config_json: JsValue,
         seed: u64,
     ) -> Result<AgentHandle, JsError> {
-        new_agent(level::Level::from_json(file, json).map_err(err)?, model, config_json, seed)
+        let (file, json) = (text(&file, "file")?, text(&json, "level file text")?);
+        new_agent(level::Level::from_json(&file, &json).map_err(err)?, &model, &config_json, seed)
     }
 
     /// One unit of work; the event as the JSON text `vtools agent` prints for it (the same
@@ -201,8 +213,8 @@ fn now_ms() -> f64 {
 /// `vtools bench` in wasm: times the first `per_level` placements per level of a CSV in the
 /// human schema; returns the same report (`{median_ms, placements_per_s, levels, ...}`).
 #[wasm_bindgen(js_name = benchPlacements)]
-pub fn bench_placements(csv: &str, per_level: usize) -> Result<JsValue, JsError> {
-    let rows = crate::data::read_placements("placements.csv", csv).map_err(err)?;
+pub fn bench_placements(csv: JsValue, per_level: usize) -> Result<JsValue, JsError> {
+    let rows = crate::data::read_placements("placements.csv", &text(&csv, "csv")?).map_err(err)?;
     let rows = crate::bench::first_per_level(&rows, per_level);
     to_js(&crate::bench::bench(&rows, &crate::PhysicsConfig::default(), &now_ms).map_err(err)?)
 }
