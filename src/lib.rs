@@ -14,13 +14,16 @@
 //! [`goal`], [`simulate`] (the one stepping loop), [`noise`] (collision noise for the model),
 //! [`scene`] (the game as the page plays it), [`agent`] (the SSUP model and its ablations).
 //! Data analysis: [`compare`] (model against human data, the paper's statistics) and, natively,
-//! [`plots`] (its SVG figures).
+//! [`plots`] (its SVG figures). The study server, natively: [`server`] (`vtools serve`),
+//! [`results`] (the page's results document), [`store`] (SQLite) and [`export`].
 
 pub mod agent;
 pub mod bench;
 pub mod catalog;
 pub mod compare;
 pub mod data;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod export;
 pub mod fingerprint;
 pub mod geom;
 pub mod goal;
@@ -32,8 +35,14 @@ pub mod placement;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod plots;
 pub mod replay;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod results;
 pub mod scene;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod server;
 pub mod simulate;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod store;
 pub mod world;
 
 #[cfg(target_arch = "wasm32")]

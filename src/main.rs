@@ -185,6 +185,61 @@ enum Command {
         #[arg(long, value_name = "CSV")]
         out: PathBuf,
     },
+    /// Host a study: serve the pages and store every participant's results in SQLite.
+    ///
+    /// The experiment page (`/?experiment=1`) sends its results document to this server after
+    /// each level and at the end (unless its settings name a `resultsUrl`, or it runs inside
+    /// JATOS). `/admin` shows counts; with the environment variable VTOOLS_TOKEN set (16+
+    /// characters), `/api/export/placements.csv` (and events.csv, documents.jsonl,
+    /// sessions.csv) answer a request with `Authorization: Bearer TOKEN`. Ctrl-C or SIGTERM
+    /// stops it.
+    #[command(verbatim_doc_comment)]
+    Serve {
+        /// The built pages (`bash web/build.sh` builds web/).
+        #[arg(long, default_value = "web", value_name = "DIR")]
+        dir: PathBuf,
+        /// The study database (created if missing).
+        #[arg(long, default_value = "study.sqlite", value_name = "FILE")]
+        db: PathBuf,
+        /// Address and port to listen on (port 0: a free one).
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: String,
+        /// Experiment settings served as /experiment.json (default: DIR/experiment.json).
+        #[arg(long, value_name = "FILE")]
+        config: Option<PathBuf>,
+        /// Largest accepted results document, in KiB.
+        #[arg(long, default_value_t = 4096, value_name = "KIB")]
+        max_body_kib: usize,
+        /// Bearer token (16+ characters) for the HTTP export and the status page's session list.
+        #[arg(long, env = "VTOOLS_TOKEN", hide_env_values = true, hide = true)]
+        token: Option<String>,
+    },
+    /// Write the data of a `vtools serve` database as files.
+    ///
+    /// In DIR: placements.csv and events.csv (the page's columns; `vtools replay --placements`
+    /// and `vtools compare --humans` read placements.csv as it is), documents.jsonl (each
+    /// session's latest document, one per line) and sessions.csv (ids, revision, counts, when
+    /// received). Safe while the server runs.
+    #[command(verbatim_doc_comment)]
+    Export {
+        #[arg(long, default_value = "study.sqlite", value_name = "FILE")]
+        db: PathBuf,
+        /// Write the files here (created if missing).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Only this participant's sessions.
+        #[arg(long)]
+        participant: Option<String>,
+        /// Only this study's sessions (STUDY_ID).
+        #[arg(long)]
+        study: Option<String>,
+        /// Print participants, sessions, completed, partial, placements and events.
+        #[arg(long)]
+        summary: bool,
+        /// Copy the whole database here (SQLite online backup; consistent while the server runs).
+        #[arg(long, value_name = "FILE")]
+        backup: Option<PathBuf>,
+    },
 }
 
 /// The published human placements, found relative to the crate.
@@ -478,6 +533,58 @@ fn run(cli: &Cli) -> Result<(), String> {
                 shards.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<Vec<_>, String>>()?;
             write(out, &vtools::agent::eval::merge(&files).map_err(|e| e.to_string())?)?;
         }
+        Command::Serve { dir, db, addr, config, max_body_kib, token } => {
+            let opts = vtools::server::Options {
+                dir: dir.clone(),
+                db: db.clone(),
+                addr: addr.clone(),
+                config: config.clone(),
+                token: token.clone(),
+                max_body: max_body_kib.saturating_mul(1024),
+            };
+            vtools::server::run(opts).map_err(|e| e.to_string())?;
+        }
+        Command::Export { db, out, participant, study, summary, backup } => {
+            export_cmd(db, out.as_deref(), participant, study, *summary, backup.as_deref())?;
+        }
+    }
+    Ok(())
+}
+
+fn export_cmd(
+    db: &Path,
+    out: Option<&Path>,
+    participant: &Option<String>,
+    study: &Option<String>,
+    summary: bool,
+    backup: Option<&Path>,
+) -> Result<(), String> {
+    use vtools::{export, store};
+    if out.is_none() && !summary && backup.is_none() {
+        return Err("export: give --out DIR, --summary or --backup FILE".to_string());
+    }
+    let store = store::Store::open_existing(db).map_err(|e| e.to_string())?;
+    let filter = store::Filter { participant: participant.clone(), study: study.clone() };
+    if let Some(dir) = out {
+        for (file, n) in export::write_dir(&store, &filter, dir).map_err(|e| e.to_string())? {
+            eprintln!("export: {} ({n} records)", dir.join(file).display());
+        }
+    }
+    if summary {
+        let s = store.summary(&filter).map_err(|e| e.to_string())?;
+        out!(
+            "participants {}, sessions {}, completed {}, partial {}, placements {}, events {}",
+            s.participants,
+            s.sessions,
+            s.completed,
+            s.partial,
+            s.placements,
+            s.events
+        );
+    }
+    if let Some(path) = backup {
+        store.backup(path).map_err(|e| e.to_string())?;
+        eprintln!("export: backup of {} in {}", db.display(), path.display());
     }
     Ok(())
 }

@@ -3,6 +3,11 @@
 // each change, so a reload or a crash resumes at the same level with nothing lost.
 
 import { protocolSequence, listSequence, randomId } from './prng.js';
+
+/** A session's idempotency key: the study server stores one document per key. */
+function randomKey() {
+  return `${randomId().slice(5)}${randomId().slice(5)}`;
+}
 import { Store, markTrialSolved, completePending, postWithRetry, jatosSubmit, downloadLinks, safeName } from './log.js';
 
 export const DEFAULT_CONFIG = {
@@ -106,7 +111,9 @@ export async function loadConfig(params, knownIds) {
   } catch (e) {
     throw new ConfigError(`${url}: not valid JSON (${e.message})`);
   }
-  return { config: validateConfig(raw, knownIds, url), source: url };
+  // `vtools serve` names its results endpoint (relative to the page) on every response.
+  const serverResults = res.headers.get('Vtools-Results');
+  return { config: validateConfig(raw, knownIds, url), source: url, serverResults };
 }
 
 /** The main level sequence for a participant (the Intro level is not part of it). */
@@ -161,6 +168,8 @@ export class Experiment {
       pid: this.ids.pid,
       studyId: this.ids.studyId,
       sessionId: this.ids.sessionId,
+      sessionKey: randomKey(),
+      revision: 0,
       configSource: this.configSource,
       config: c,
       sequence: sequenceFor(c, this.ids.pid),
@@ -177,6 +186,8 @@ export class Experiment {
   }
 
   save() {
+    // Counts the saves: of two documents of a session the server keeps the higher revision.
+    this.state.revision = (this.state.revision ?? 0) + 1;
     if (!this.store.save(this.state)) this.warn(`Your progress ${this.store.error}. Please do not reload this page.`);
   }
 
@@ -189,7 +200,8 @@ export class Experiment {
   doc() {
     const s = this.state;
     return {
-      participant: s.pid, studyId: s.studyId, sessionId: s.sessionId, startedAt: s.startedAt, finishedAt: s.finishedAt,
+      participant: s.pid, studyId: s.studyId, sessionId: s.sessionId, sessionKey: s.sessionKey, revision: s.revision,
+      startedAt: s.startedAt, finishedAt: s.finishedAt,
       configSource: s.configSource, config: s.config, intro: s.intro, sequence: s.sequence, userAgent: s.userAgent,
       rows: s.rows, events: s.events,
     };
@@ -217,6 +229,7 @@ export class Experiment {
     if (this.store.error) this.warn(`Note: ${this.store.error}.`);
     if (stored && stored.v === 1 && stored.pid === this.ids.pid) {
       this.state = stored;
+      this.state.sessionKey ??= randomKey(); // a session saved before keys existed
       completePending(this.wasm, this.state.rows);
       this.event('resume', { text: stored.phase });
       this.save();
@@ -425,8 +438,10 @@ export class Experiment {
     if (lv.order === 0) {
       s.level = null;
       this.go('ready');
+      this.sendProgress();
     } else if (lv.order < s.sequence.length) {
       this.enterLevel(lv.order + 1);
+      this.sendProgress();
     } else {
       s.level = null;
       s.finishedAt = new Date().toISOString();
@@ -465,6 +480,20 @@ export class Experiment {
       this.event('reset', { tool: d.tool, text: `${d.source}; ${d.during}` });
     }
     this.save();
+  }
+
+  /** Where the results go without JATOS or a `resultsUrl`: `vtools serve`, if it served the page. */
+  serverUrl() {
+    return window.jatos || this.state.config.resultsUrl ? null : this.serverResults ?? null;
+  }
+
+  /** The session so far, to `vtools serve` after each level, so a participant who closes the
+   * tab still leaves the levels played on the server. A failure only warns: the final upload
+   * (and the next level's) sends everything again. */
+  sendProgress() {
+    const url = this.serverUrl();
+    if (!url) return;
+    postWithRetry(url, this.doc(), { tries: 3 }).catch((e) => console.warn(`progress not saved: ${e?.message ?? e}`));
   }
 
   // ----- the end ----------------------------------------------------------------------
@@ -513,11 +542,12 @@ export class Experiment {
         await jatosSubmit(this.doc());
         return done('jatos');
       }
-      if (c.resultsUrl) {
-        await postWithRetry(c.resultsUrl, this.doc(), {
+      const url = c.resultsUrl ?? this.serverUrl();
+      if (url) {
+        await postWithRetry(url, this.doc(), {
           onAttempt: (i, n) => (status.textContent = i === 1 ? 'Saving your data…' : `Saving your data (try ${i} of ${n})…`),
         });
-        return done('post');
+        return done(c.resultsUrl ? 'post' : 'server');
       }
       return done('browser');
     } catch (e) {

@@ -136,9 +136,10 @@ async function boot() {
   // stays: its data-state is what the tests wait on, and an error still shows on the page.)
   if (p.get('experiment') === '1' && p.get('debug') !== '1') statusEl.dataset.quiet = '';
   if (p.get('experiment') === '1') {
-    const { config, source } = await loadConfig(p, levels.map((l) => l.id));
+    const { config, source, serverResults } = await loadConfig(p, levels.map((l) => l.id));
     controller = new Experiment({
       wasm, player, ui: shell, config, configSource: source, ids: identify(p), speedOverride: speed > 0 ? speed : null,
+      serverResults,
     });
     controller.onLayout = () => layout(player);
     controller.start();
