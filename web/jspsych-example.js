@@ -14,7 +14,7 @@
 // with the data of the page load it belongs to.
 
 import { VirtualToolsPlugin, placementsCSV } from './jspsych-vtools.js';
-import { download, safeName } from './log.js';
+import { download, safeName, maybeJatos } from './log.js';
 
 const LEVELS = ['Basic', 'Catapult', 'Launch_A'];
 
@@ -32,19 +32,6 @@ function fatal(msg) {
   p.textContent = msg;
   document.body.append(p);
   document.documentElement.dataset.example = 'error';
-}
-
-/** Loads jatos.js when the page runs inside JATOS (its study URLs live under /publix/). */
-async function maybeJatos() {
-  if (window.jatos || !location.pathname.includes('/publix/')) return;
-  await new Promise((resolve) => {
-    const s = document.createElement('script');
-    s.src = 'jatos.js';
-    s.onload = resolve;
-    s.onerror = resolve; // not inside JATOS after all
-    document.head.append(s);
-  });
-  if (window.jatos?.onLoad) await new Promise((resolve) => window.jatos.onLoad(resolve));
 }
 
 function num(name, fallback) {

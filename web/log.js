@@ -168,3 +168,16 @@ export function downloadLinks(container, getDoc, baseName) {
 export function safeName(s) {
   return String(s).replace(/[^A-Za-z0-9_.-]+/g, '_').slice(0, 80) || 'data';
 }
+
+/** Loads jatos.js when the page runs inside JATOS (its study URLs live under /publix/). */
+export async function maybeJatos() {
+  if (window.jatos || !location.pathname.includes('/publix/')) return;
+  await new Promise((resolve) => {
+    const s = document.createElement('script');
+    s.src = 'jatos.js';
+    s.onload = resolve;
+    s.onerror = resolve; // not inside JATOS after all
+    document.head.append(s);
+  });
+  if (window.jatos?.onLoad) await new Promise((resolve) => window.jatos.onLoad(resolve));
+}

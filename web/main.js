@@ -7,7 +7,7 @@ import init, * as wasm from './pkg/vtools.js';
 import { LevelPlayer } from './play.js';
 import { FreePlay } from './freeplay.js';
 import { Experiment, loadConfig, identify } from './experiment.js';
-import { downloadLinks, safeName } from './log.js';
+import { downloadLinks, safeName, maybeJatos } from './log.js';
 
 const $ = (id) => document.getElementById(id);
 const statusEl = $('status');
@@ -56,19 +56,6 @@ function fatal(err) {
 
 window.addEventListener('error', (e) => fatal(e.error ?? e.message));
 window.addEventListener('unhandledrejection', (e) => fatal(e.reason ?? 'unhandled promise rejection'));
-
-/** Loads jatos.js when the page runs inside JATOS (its study URLs live under /publix/). */
-async function maybeJatos() {
-  if (window.jatos || !location.pathname.includes('/publix/')) return;
-  await new Promise((resolve) => {
-    const s = document.createElement('script');
-    s.src = 'jatos.js';
-    s.onload = resolve;
-    s.onerror = resolve; // not inside JATOS after all
-    document.head.append(s);
-  });
-  if (window.jatos?.onLoad) await new Promise((resolve) => window.jatos.onLoad(resolve));
-}
 
 function params() {
   const p = new URLSearchParams(location.search);
