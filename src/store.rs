@@ -385,6 +385,13 @@ impl From<rusqlite::Error> for Applied {
     }
 }
 
+/// One more POST of a stored session that leaves its document as it is (a duplicate or a stale copy).
+fn count_post(c: &Connection, key: &str) -> rusqlite::Result<()> {
+    c.prepare_cached(&format!("UPDATE sessions SET posts = posts + 1, last_received = {NOW} WHERE session_key = ?1"))?
+        .execute([key])?;
+    Ok(())
+}
+
 fn record(c: &Connection, e: &Entry, action: Action) -> rusqlite::Result<()> {
     let action = match action {
         Action::Inserted => "inserted",
@@ -433,18 +440,12 @@ fn apply(c: &Connection, e: &Entry) -> Result<Stored, Applied> {
         return Err(Applied::Conflict(participant));
     }
     if sha == e.sha256 {
-        c.prepare_cached(&format!(
-            "UPDATE sessions SET posts = posts + 1, last_received = {NOW} WHERE session_key = ?1"
-        ))?
-        .execute([&e.key])?;
+        count_post(c, &e.key)?;
         return done(Action::Duplicate, revision);
     }
     // Equal rank, other content (a client without revisions): the later one wins.
     if e.rank < revision {
-        c.prepare_cached(&format!(
-            "UPDATE sessions SET posts = posts + 1, last_received = {NOW} WHERE session_key = ?1"
-        ))?
-        .execute([&e.key])?;
+        count_post(c, &e.key)?;
         record(c, e, Action::Stale)?;
         return done(Action::Stale, revision);
     }
