@@ -390,11 +390,11 @@ impl Parser<'_> {
     }
 
     fn points(&self, v: &Json, loc: &str) -> R<Vec<Vec2>> {
-        let n = self.array(v, loc)?.len();
-        if n > MAX_VERTICES {
-            return self.err(loc, format!("too many points ({n}; at most {MAX_VERTICES})"));
+        let a = self.array(v, loc)?;
+        if a.len() > MAX_VERTICES {
+            return self.err(loc, format!("too many points ({}; at most {MAX_VERTICES})", a.len()));
         }
-        self.array(v, loc)?.iter().enumerate().map(|(i, p)| self.point(p, &format!("{loc}[{i}]"))).collect()
+        a.iter().enumerate().map(|(i, p)| self.point(p, &format!("{loc}[{i}]"))).collect()
     }
 
     fn convex(&self, v: &Json, loc: &str) -> R<Vec<Vec2>> {
