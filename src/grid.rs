@@ -67,13 +67,41 @@ pub fn grid_points(level: &Level, step: f64, cfg: &PhysicsConfig) -> Vec<GridPoi
     let jobs: Vec<(usize, f64, f64)> =
         (0..level.tools.len()).flat_map(|t| pts.iter().map(move |&(x, y)| (t, x, y))).collect();
     crate::par::map(&jobs, |&(t, x, y)| {
-        let action = Action::new(level.tools[t].name.clone(), x, y);
-        let solved = match checker.check(&action.tool, x, y) {
-            Err(_) => None,
-            Ok(_) => Some(simulate_checked(&checker, level, Some(&action), cfg, None).status.is_solved()),
-        };
-        GridPoint { tool: action.tool, x, y, solved }
+        let tool = level.tools[t].name.clone();
+        let solved = point_outcome(&checker, level, &tool, x, y, cfg);
+        GridPoint { tool, x, y, solved }
     })
+}
+
+/// One grid placement, the rule every grid path shares (`vtools grid` and the level studio's
+/// solution map in wasm): `None` when the placement check refuses it, else whether it solves.
+pub fn point_outcome(
+    checker: &PlacementChecker,
+    level: &Level,
+    tool: &str,
+    x: f64,
+    y: f64,
+    cfg: &PhysicsConfig,
+) -> Option<bool> {
+    let action = Action::new(tool, x, y);
+    match checker.check(tool, x, y) {
+        Err(_) => None,
+        Ok(_) => Some(simulate_checked(checker, level, Some(&action), cfg, None).status.is_solved()),
+    }
+}
+
+/// A batch of placements of one tool, one after another (a worker's chunk of the grid):
+/// per point 0 = refused by the placement check, 1 = valid and not solved, 2 = solved.
+pub fn chunk(level: &Level, tool: &str, points: &[(f64, f64)], cfg: &PhysicsConfig) -> Vec<u8> {
+    let checker = PlacementChecker::new(level);
+    points
+        .iter()
+        .map(|&(x, y)| match point_outcome(&checker, level, tool, x, y, cfg) {
+            None => 0,
+            Some(false) => 1,
+            Some(true) => 2,
+        })
+        .collect()
 }
 
 /// One row of the authors' `guessing_stats.csv` (no header: level, tool, probability that a

@@ -218,3 +218,54 @@ pub fn bench_placements(csv: JsValue, per_level: usize) -> Result<JsValue, JsErr
     let rows = crate::bench::first_per_level(&rows, per_level);
     to_js(&crate::bench::bench(&rows, &crate::PhysicsConfig::default(), &now_ms).map_err(err)?)
 }
+
+// ---------------------------------------------------------------------------------------
+// The level studio (web/studio.js): validation by the parser, the shipped files' text, and
+// the solution map's grid in chunks (the same point set and rule as `vtools grid`).
+
+/// The text of a built-in level's file (the authors' schema), for the studio to edit.
+#[wasm_bindgen(js_name = levelJson)]
+pub fn level_json(level: JsValue) -> Result<String, JsError> {
+    let id = text(&level, "level")?;
+    catalog::entry(&id).map(|e| e.json.to_string()).ok_or_else(|| JsError::new(&format!("there is no level '{id}'")))
+}
+
+/// Parses a level file's text as `vtools` does: `{ok: true, id, tools}` or `{ok: false, file,
+/// location, message, text}` (`location` as the parser writes it, e.g.
+/// `world.objects.Ball.radius`; `text` the whole message).
+#[wasm_bindgen(js_name = validateLevel)]
+pub fn validate_level(file: JsValue, json: JsValue) -> Result<JsValue, JsError> {
+    let (file, json) = (text(&file, "file")?, text(&json, "level file text")?);
+    match level::Level::from_json(&file, &json) {
+        Ok(lv) => to_js(&serde_json::json!({ "ok": true, "id": lv.id, "tools": lv.tool_names() })),
+        Err(e) => to_js(&serde_json::json!({
+            "ok": false, "file": e.file, "location": e.location, "message": e.message, "text": e.to_string(),
+        })),
+    }
+}
+
+/// The grid's points for a level file (`grid::points`): x0, y0, x1, y1, ...
+#[wasm_bindgen(js_name = gridPoints)]
+pub fn grid_points(file: JsValue, json: JsValue, step: f64) -> Result<Vec<f64>, JsError> {
+    if !(step > 0.0) {
+        return Err(JsError::new(&format!("the grid step must be positive, got {step}")));
+    }
+    let lv = level::Level::from_json(&text(&file, "file")?, &text(&json, "level file text")?).map_err(err)?;
+    Ok(crate::grid::points(&lv, step).into_iter().flat_map(|(x, y)| [x, y]).collect())
+}
+
+/// One chunk of the solution map (`grid::chunk`): `tool` at the points `xy` (x0, y0, x1, ...);
+/// per point 0 = invalid placement, 1 = valid and not solved, 2 = solved.
+#[wasm_bindgen(js_name = gridChunk)]
+pub fn grid_chunk(file: JsValue, json: JsValue, tool: JsValue, xy: Vec<f64>) -> Result<Vec<u8>, JsError> {
+    let lv = level::Level::from_json(&text(&file, "file")?, &text(&json, "level file text")?).map_err(err)?;
+    let tool = text(&tool, "tool")?;
+    if lv.tool(&tool).is_none() {
+        return Err(JsError::new(&format!("the level has no tool '{tool}'")));
+    }
+    if xy.len() % 2 != 0 {
+        return Err(JsError::new("xy must hold pairs of numbers"));
+    }
+    let pts: Vec<(f64, f64)> = xy.chunks_exact(2).map(|p| (p[0], p[1])).collect();
+    Ok(crate::grid::chunk(&lv, &tool, &pts, &crate::PhysicsConfig::default()))
+}
