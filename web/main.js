@@ -98,6 +98,8 @@ async function boot() {
   setStatus('loading', 'Loading the physics engine…');
   await maybeJatos();
   await init();
+  // The level studio (web/studio.js): ?edit=1 is the editor; ?studio=KEY plays its level (Play, Watch).
+  if ((params().has('edit') || params().has('studio')) && await (await import('./studio.js')).hook({ wasm, params: params(), setStatus, fatal, t0 })) return;
   warmUp();
   const p = params();
   const levels = wasm.levels();

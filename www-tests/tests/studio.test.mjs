@@ -1,0 +1,426 @@
+// The level studio (?edit=1, web/studio.js) in Chromium: a level built from blank by pointer
+// and keyboard, exported and checked against the native CLI; every shipped level round-trips
+// through the editor to a file whose simulation digests equal the original's; an invalid edit
+// is shown and blocks export; the solution map of an original level at 10 px equals
+// `vtools grid`; Play opens the edited file in free play; frame times while dragging on the
+// largest level. Screenshots in artifacts/studio/, numbers in artifacts/studio/report.json.
+
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFile, execFileSync } from 'node:child_process';
+import { promisify } from 'node:util';
+import { readFile, mkdir } from 'node:fs/promises';
+import path from 'node:path';
+import { launch, open, waitReady, nativeVtools, artifact, percentile, ARTIFACTS, REPO } from './helpers.mjs';
+
+const OUT = path.join(ARTIFACTS, 'studio');
+const execFileP = promisify(execFile);
+const report = {};
+
+/** Client (CSS px) coordinates of a world point on the studio's canvas. */
+async function w2c(page, x, y) {
+  return page.evaluate(([x, y]) => {
+    const c = document.getElementById('studio-canvas');
+    const r = c.getBoundingClientRect();
+    const s = window.vtools.studio.scene;
+    return { x: r.left + (x * r.width) / s.width, y: r.top + ((s.height - y) * r.height) / s.height };
+  }, [x, y]);
+}
+
+/** A pointer drag in world coordinates, in `steps` moves. */
+async function drag(page, [x0, y0], [x1, y1], steps = 8) {
+  const a = await w2c(page, x0, y0), b = await w2c(page, x1, y1);
+  await page.mouse.move(a.x, a.y);
+  await page.mouse.down();
+  await page.mouse.move(b.x, b.y, { steps });
+  await page.mouse.up();
+}
+
+async function clickAt(page, x, y) {
+  const p = await w2c(page, x, y);
+  await page.mouse.click(p.x, p.y);
+}
+
+const obj = (page, name) => page.evaluate((n) => structuredClone(window.vtools.studio.doc.world.objects[n] ?? null), name);
+const selected = (page) => page.evaluate(() => window.vtools.studio.sel?.name ?? null);
+const valid = (page) => page.getAttribute('#studio-validation', 'data-state');
+/** Waits until the page has validated its latest edit. */
+const settle = (page) => page.waitForFunction(() => !window.vtools.studio.docChanged, null, { polling: 'raf' });
+
+async function exportTo(page, file) {
+  const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#studio-export')]);
+  await dl.saveAs(file);
+  return { name: dl.suggestedFilename(), text: await readFile(file, 'utf8') };
+}
+
+/** `vtools run LEVEL TOOL X Y` -> {outcome, digest}. */
+async function nativeRun(level, tool, x, y) {
+  const { stdout } = await execFileP(nativeVtools(), ['run', level, tool, String(x), String(y)], { cwd: REPO });
+  return JSON.parse(stdout);
+}
+
+/** Runs `jobs` (async functions) two at a time. */
+async function pooled(jobs, n = 2) {
+  const out = new Array(jobs.length);
+  let next = 0;
+  await Promise.all(Array.from({ length: n }, async () => {
+    while (next < jobs.length) {
+      const i = next++;
+      out[i] = await jobs[i]();
+    }
+  }));
+  return out;
+}
+
+async function runMap(page, step) {
+  await page.fill('#studio-map-step', String(step));
+  const t0 = Date.now();
+  await page.click('#studio-map-run');
+  await page.waitForSelector('#studio-map[data-state="done"]', { timeout: 600000 });
+  const ms = Date.now() - t0;
+  const map = await page.evaluate(() => {
+    const s = window.vtools.studio;
+    return { summary: s.mapSummary(), ms: s.map.ms, n: s.map.n, xy: Array.from(s.map.xy),
+      results: Object.fromEntries(Object.entries(s.map.results).map(([t, r]) => [t, Array.from(r)])) };
+  });
+  return { ...map, wallMs: ms };
+}
+
+test('a level built from blank by pointer and keyboard, exported, equals the CLI', async (t) => {
+  await mkdir(OUT, { recursive: true });
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    assert.equal(await valid(page), 'valid');
+    assert.equal(await page.isDisabled('#studio-export'), false);
+    // A shelf: a new polygon (100 x 20 at the centre), dragged left, widened by its corner.
+    await page.click('#studio-add-poly');
+    assert.equal(await selected(page), 'Poly');
+    await drag(page, [300, 300], [100, 300]);
+    assert.deepEqual((await obj(page, 'Poly')).vertices, [[50, 290], [50, 310], [150, 310], [150, 290]]);
+    await drag(page, [50, 290], [0, 290]);
+    assert.deepEqual((await obj(page, 'Poly')).vertices, [[0, 290], [0, 310], [150, 310], [150, 290]]);
+    // The ball, by keyboard: 3 x Shift+Right (30 px) and 2 x Right (1 px each), then 1 x Left.
+    await clickAt(page, 100, 400);
+    assert.equal(await selected(page), 'Ball');
+    for (const k of ['Shift+ArrowRight', 'Shift+ArrowRight', 'Shift+ArrowRight', 'ArrowRight', 'ArrowRight', 'ArrowLeft']) await page.keyboard.press(k);
+    assert.deepEqual((await obj(page, 'Ball')).position, [131, 400]);
+    // The goal, dragged under the shelf's edge.
+    await drag(page, [505, 30], [225, 30]);
+    assert.deepEqual((await obj(page, 'Goal')).vertices, [[170, 1], [170, 60], [280, 60], [280, 1]]);
+    // Duplicate, delete, undo, redo (keyboard).
+    await clickAt(page, 75, 300);
+    assert.equal(await selected(page), 'Poly');
+    await page.keyboard.press('Control+d');
+    assert.ok(await obj(page, 'Poly2'), 'Ctrl+D made Poly2');
+    await page.keyboard.press('Delete');
+    assert.equal(await obj(page, 'Poly2'), null, 'Delete removed it');
+    await page.keyboard.press('Control+z');
+    assert.ok(await obj(page, 'Poly2'), 'Ctrl+Z brought it back');
+    await page.keyboard.press('Control+Shift+z');
+    assert.equal(await obj(page, 'Poly2'), null, 'Ctrl+Shift+Z removed it again');
+    // The shelf rotated by its handle, 15 degrees (snapped), then undone.
+    await clickAt(page, 75, 300);
+    const before = (await obj(page, 'Poly')).vertices;
+    const rotHandle = await page.evaluate(() => window.vtools.studio.handles(window.vtools.studio.item()).find((h) => h.kind === 'rotate'));
+    await drag(page, [rotHandle.x, rotHandle.y], [rotHandle.x - 40, rotHandle.y - 2]);
+    assert.notDeepEqual((await obj(page, 'Poly')).vertices, before, 'the rotate handle turned the shelf');
+    await page.keyboard.press('Control+z');
+    assert.deepEqual((await obj(page, 'Poly')).vertices, before);
+    // A material and the goal condition's duration through the panel; the file name.
+    await page.fill('#studio-props [data-key="friction"]', '0.4');
+    await page.press('#studio-props [data-key="friction"]', 'Enter');
+    assert.equal((await obj(page, 'Poly')).friction, 0.4);
+    await page.fill('[data-scope="gcond"] [data-key="duration"]', '1');
+    await page.press('[data-scope="gcond"] [data-key="duration"]', 'Enter');
+    await page.fill('[data-scope="level"] [data-key="file"]', 'Shelf');
+    await page.press('[data-scope="level"] [data-key="file"]', 'Enter');
+    await page.evaluate(() => document.activeElement.blur());
+    await page.keyboard.press('Escape');
+    await settle(page);
+    assert.equal(await valid(page), 'valid');
+    await page.screenshot({ path: path.join(OUT, 'editor.png') });
+
+    const file = path.join(OUT, 'Shelf.json');
+    const { name, text } = await exportTo(page, file);
+    assert.equal(name, 'Shelf.json');
+    const doc = JSON.parse(text);
+    assert.deepEqual(Object.keys(doc), ['world', 'tools', 'toolNames', 'sucText'], 'top-level keys in the shipped order');
+    assert.deepEqual(Object.keys(doc.world.objects.Poly), ['type', 'color', 'density', 'friction', 'vertices'], 'a new key where the shipped files put it');
+    assert.deepEqual(doc.world.gcond, { type: 'SpecificInGoal', goal: 'Goal', obj: 'Ball', duration: 1 });
+
+    // The CLI reads the file; the page's solution map (75 px) equals `vtools run FILE` point for
+    // point (`vtools grid` takes only built-in ids; Basic's map is checked against it below).
+    const step = 75;
+    const map = await runMap(page, step);
+    await page.screenshot({ path: path.join(OUT, 'heatmap-shelf.png') });
+    const jobs = [];
+    for (const tool of ['obj1', 'obj2', 'obj3']) {
+      for (let i = 0; i < map.n; i++) jobs.push(async () => ({ tool, i, r: await nativeRun(file, tool, map.xy[2 * i], map.xy[2 * i + 1]) }));
+    }
+    const native = await pooled(jobs);
+    const mismatches = [];
+    const counts = {};
+    for (const { tool, i, r } of native) {
+      const code = r.outcome.status === 'invalid' ? 0 : r.outcome.status === 'solved' ? 2 : 1;
+      const c = (counts[tool] ??= { valid: 0, solved: 0 });
+      if (code) c.valid++;
+      if (code === 2) c.solved++;
+      if (code !== map.results[tool][i]) mismatches.push(`${tool} (${map.xy[2 * i]}, ${map.xy[2 * i + 1]}): page ${map.results[tool][i]}, CLI ${r.outcome.status}`);
+    }
+    assert.deepEqual(mismatches, []);
+    for (const tool of Object.keys(counts)) {
+      assert.equal(map.summary[tool].valid, counts[tool].valid);
+      assert.equal(map.summary[tool].solved, counts[tool].solved);
+    }
+    t.diagnostic(`Shelf at ${step} px: ${JSON.stringify(map.summary)} (= vtools run on all ${native.length} placements)`);
+    report.shelf = { step, summary: map.summary, placements: native.length, mapMs: map.ms };
+
+    // Autosave: a reload of ?edit=1 brings the work back.
+    await page.reload();
+    await waitReady(page);
+    assert.match(await page.textContent('#status'), /restored/);
+    assert.equal(await page.evaluate(() => window.vtools.studio.file), 'Shelf.json');
+    assert.deepEqual((await obj(page, 'Goal')).vertices, [[170, 1], [170, 60], [280, 60], [280, 1]]);
+
+    // Play: free play on the edited file, in a new tab.
+    const [play] = await Promise.all([env.context.waitForEvent('page'), page.click('#studio-play')]);
+    await waitReady(play);
+    assert.equal(await play.textContent('#goal-text'), doc.sucText);
+    assert.equal(await play.$$eval('button.tool', (b) => b.length), 3);
+    await play.close();
+    // Watch the model: the same file in the model's view.
+    const [watch] = await Promise.all([env.context.waitForEvent('page'), page.click('#studio-watch')]);
+    await waitReady(watch);
+    assert.ok(await watch.isVisible('#watch'), 'watch mode opened');
+    await watch.close();
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+test('an invalid edit is shown, highlighted and blocks export; paste and undo restore it', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1&level=Basic');
+    await clickAt(page, 100, 215);
+    assert.equal(await selected(page), 'Ball');
+    await page.fill('#studio-props [data-key="radius"]', '0');
+    await page.press('#studio-props [data-key="radius"]', 'Enter');
+    await settle(page);
+    assert.equal(await valid(page), 'invalid');
+    assert.equal(await page.textContent('#studio-error'), 'Basic.json: world.objects.Ball.radius: radius must be positive, got 0');
+    assert.equal(await page.isDisabled('#studio-export'), true);
+    assert.equal(await page.isDisabled('#studio-play'), true);
+    assert.equal(await page.isDisabled('#studio-map-run'), true);
+    assert.ok(await page.$('#studio-list li.invalid[data-name="Ball"]'), 'the object is marked in the list');
+    assert.ok(await page.$('#studio-props .field.invalid [data-key="radius"]'), 'the field is marked');
+    let downloaded = false;
+    page.on('download', () => { downloaded = true; });
+    await page.evaluate(() => window.vtools.studio.exportFile());
+    await page.waitForTimeout(300);
+    assert.equal(downloaded, false, 'nothing invalid is exported');
+    await page.screenshot({ path: path.join(OUT, 'invalid.png') });
+    // A goal condition naming a deleted object: the parser's message, on the goal fields.
+    await page.keyboard.press('Control+z');
+    await settle(page);
+    assert.equal(await valid(page), 'valid');
+    await clickAt(page, 352, 50);
+    assert.equal(await selected(page), 'Goal');
+    await page.keyboard.press('Delete');
+    await settle(page);
+    assert.match(await page.textContent('#studio-error'), /world\.gcond\.goal: names 'Goal', which is not an object of this level/);
+    assert.ok(await page.$('[data-scope="gcond"] .field.invalid'), 'the goal field is marked');
+    // A non-convex polygon typed as JSON.
+    await page.keyboard.press('Control+z');
+    await clickAt(page, 150, 100);
+    assert.equal(await selected(page), 'Table');
+    await page.fill('#studio-props [data-key="vertices"]', '[[0, 0], [0, 200], [150, 50], [300, 200], [300, 0]]');
+    await page.press('#studio-props [data-key="vertices"]', 'Tab');
+    await settle(page);
+    assert.match(await page.textContent('#studio-error'), /world\.objects\.Table\.vertices/);
+    // Paste a file: the dialog loads it (and the error is gone).
+    const basic = execFileSync('cat', [path.join(REPO, 'levels/original/Basic.json')], { encoding: 'utf8' });
+    await page.click('#studio-paste');
+    await page.fill('#studio-paste-text', basic);
+    await page.click('#studio-paste-ok');
+    await settle(page);
+    assert.equal(await valid(page), 'valid');
+    assert.equal(await page.evaluate(() => window.vtools.studio.text()), basic);
+    // Drag and drop of a file.
+    const dt = await page.evaluateHandle((text) => {
+      const d = new DataTransfer();
+      d.items.add(new File([text], 'Dropped.json', { type: 'application/json' }));
+      return d;
+    }, basic.replace('"radius": 15', '"radius": 20'));
+    await page.dispatchEvent('#studio', 'drop', { dataTransfer: dt });
+    await page.waitForFunction(() => window.vtools.studio.file === 'Dropped.json');
+    assert.equal((await obj(page, 'Ball')).radius, 20);
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+test('every shipped level round-trips through the editor with the same simulation digests', async (t) => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  const dir = path.join(OUT, 'roundtrip');
+  await mkdir(dir, { recursive: true });
+  const known = JSON.parse(await readFile(path.join(REPO, 'tests/fixtures/known_outcomes.json'), 'utf8'));
+  try {
+    const { page } = env;
+    const ids = JSON.parse(execFileSync(nativeVtools(), ['levels', '--json'], { cwd: REPO, encoding: 'utf8' })).map((l) => l.id);
+    assert.ok(ids.length >= 32, `${ids.length} levels`);
+    let identical = 0;
+    const jobs = [];
+    for (const id of ids) {
+      await open(env, `?edit=1&level=${id}`);
+      assert.equal(await valid(page), 'valid', id);
+      const file = path.join(dir, `${id}.json`);
+      const { name, text } = await exportTo(page, file);
+      assert.equal(name, `${id}.json`);
+      const original = await page.evaluate((i) => window.vtools.studio.wasm.levelJson(i), id);
+      assert.deepEqual(JSON.parse(text), JSON.parse(original), `${id}: the same JSON value`);
+      if (text === original.trimEnd()) identical++;
+      for (const k of known.filter((k) => k.level === id)) {
+        jobs.push(async () => {
+          const [a, b] = await Promise.all([nativeRun(id, k.tool, k.x, k.y), nativeRun(file, k.tool, k.x, k.y)]);
+          return { id, k, a, b };
+        });
+      }
+    }
+    const runs = await pooled(jobs, 1);
+    for (const { id, k, a, b } of runs) {
+      assert.equal(b.digest, a.digest, `${id} ${k.tool} (${k.x}, ${k.y}): digest`);
+      assert.equal(b.outcome.status === 'solved', k.solved, `${id} ${k.tool} (${k.x}, ${k.y}): known outcome`);
+    }
+    t.diagnostic(`${ids.length} levels round-trip; ${identical} byte-identical to the shipped file; ${runs.length} known placements with equal digests`);
+    report.roundtrip = { levels: ids.length, byteIdentical: identical, placements: runs.length };
+  } finally {
+    await env.close();
+  }
+});
+
+test('the solution map of Basic at 10 px equals vtools grid, in under 60 s', async (t) => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1&level=Basic');
+    const nativeP = execFileP(nativeVtools(), ['grid', 'Basic', '--json', '--points', path.join(OUT, 'grid-Basic.csv')], { cwd: REPO, maxBuffer: 1 << 26 });
+    // The CLI first (the machine has 2 cores: timing the page while it runs would halve them).
+    const { stdout } = await nativeP;
+    const nat = JSON.parse(stdout.trim().split('\n').at(-1)).levels.Basic;
+    const workers = await page.inputValue('#studio-map-workers');
+    const map = await runMap(page, 10);
+    await page.click('#studio-map-layers [data-layer="obj1"]');
+    await page.waitForTimeout(100);
+    await page.screenshot({ path: path.join(OUT, 'heatmap-basic-obj1.png') });
+    await page.click('#studio-map-layers [data-layer="all"]');
+    await page.waitForTimeout(100);
+    await page.screenshot({ path: path.join(OUT, 'heatmap-basic.png') });
+    for (const tool of Object.keys(nat)) {
+      assert.equal(map.summary[tool].valid, nat[tool].valid, `${tool}: valid`);
+      assert.equal(map.summary[tool].solved, nat[tool].solved, `${tool}: solved`);
+      assert.equal(map.summary[tool].p, nat[tool].p, `${tool}: p`);
+    }
+    // Point for point, against the CLI's --points file.
+    const csv = (await readFile(path.join(OUT, 'grid-Basic.csv'), 'utf8')).trim().split('\n').slice(1);
+    const at = new Map(csv.map((l) => {
+      const [, tool, x, y, v, s] = l.split(',');
+      return [`${tool} ${x} ${y}`, v === 'true' ? (s === 'true' ? 2 : 1) : 0];
+    }));
+    let diff = 0;
+    for (const tool of Object.keys(nat)) {
+      for (let i = 0; i < map.n; i++) if (at.get(`${tool} ${map.xy[2 * i]} ${map.xy[2 * i + 1]}`) !== map.results[tool][i]) diff++;
+    }
+    assert.equal(at.size, map.n * 3);
+    assert.equal(diff, 0, 'every point as vtools grid --points');
+    t.diagnostic(`Basic at 10 px: ${(map.ms / 1000).toFixed(1)} s with ${workers} workers; ${JSON.stringify(map.summary)}`);
+    report.mapBasic = { step: 10, workers: Number(workers), seconds: map.ms / 1000, summary: map.summary, native: nat };
+    assert.ok(map.ms < 60000, `the map took ${(map.ms / 1000).toFixed(1)} s`);
+    // Cancel stops a map half way.
+    await page.fill('#studio-map-step', '10');
+    await page.click('#studio-map-run');
+    await page.waitForFunction(() => window.vtools.studio.map?.done > 0);
+    await page.click('#studio-map-cancel');
+    assert.equal(await page.getAttribute('#studio-map', 'data-state'), 'cancelled');
+    assert.equal(await page.isDisabled('#studio-map-run'), false);
+  } finally {
+    await env.close();
+  }
+});
+
+test('frame times while dragging on the largest level', async (t) => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    const sizes = await (async () => {
+      await open(env, '?edit=1');
+      return page.evaluate(() => window.vtools.studio.wasm.levels().map((l) => [l.id, window.vtools.studio.wasm.levelJson(l.id).length]));
+    })();
+    const [largest] = sizes.sort((a, b) => b[1] - a[1])[0];
+    await open(env, `?edit=1&level=${largest}`);
+    // The object with the most vertices (the most work to draw and validate).
+    const target = await page.evaluate(() => {
+      const s = window.vtools.studio;
+      let best = null;
+      for (const [name, o] of Object.entries(s.doc.world.objects)) {
+        if (name.startsWith('_')) continue;
+        const n = JSON.stringify(o).length;
+        if (!best || n > best.n) best = { name, n };
+      }
+      s.select({ kind: 'object', name: best.name });
+      const b = s.handles(s.item())[0];
+      const o = s.item();
+      const box = { x: (b.x + b.ax) / 2, y: (b.y + b.ay) / 2 };
+      return { name: best.name, box, hit: s.hit(box)?.name, type: o.type };
+    });
+    // Grab the object where it is hit at the box centre (or its first shape's first point).
+    const start = target.hit === target.name ? target.box : await page.evaluate(() => {
+      const s = window.vtools.studio;
+      const o = s.scene.objects.find((x) => x.name === s.sel.name);
+      const sh = o.shapes[0];
+      return sh.type === 'circle' ? { x: sh.center[0], y: sh.center[1] } : { x: (sh.points[0][0] + sh.points[1][0] + sh.points[2][0]) / 3, y: (sh.points[0][1] + sh.points[1][1] + sh.points[2][1]) / 3 };
+    });
+    await page.evaluate(() => { window.vtools.studio.stats.work.length = 0; window.vtools.studio.stats.intervals.length = 0; });
+    const a = await w2c(page, start.x, start.y);
+    await page.mouse.move(a.x, a.y);
+    await page.mouse.down();
+    const intervalsP = page.evaluate(() => new Promise((resolve) => {
+      const out = [];
+      let last = null;
+      const end = performance.now() + 2000;
+      const step = (now) => {
+        if (last != null) out.push(now - last);
+        last = now;
+        if (now < end) requestAnimationFrame(step); else resolve(out);
+      };
+      requestAnimationFrame(step);
+    }));
+    const t0 = Date.now();
+    for (let i = 0; Date.now() - t0 < 2000; i++) {
+      const dx = 60 * Math.sin(i / 10), dy = 40 * Math.cos(i / 13);
+      await page.mouse.move(a.x + dx, a.y + dy);
+    }
+    await page.mouse.up();
+    const intervals = await intervalsP;
+    const work = await page.evaluate(() => window.vtools.studio.stats.work.slice());
+    const r = {
+      level: largest, object: target.name, frames: intervals.length, workFrames: work.length,
+      intervalP50: percentile(intervals, 50), intervalP95: percentile(intervals, 95), intervalMax: Math.max(...intervals),
+      workP50: percentile(work, 50), workP95: percentile(work, 95), workMax: Math.max(...work),
+    };
+    t.diagnostic(`drag on ${largest} (${target.name}): frame interval p50 ${r.intervalP50.toFixed(1)} ms, p95 ${r.intervalP95.toFixed(1)} ms; ` +
+      `page work per frame p50 ${r.workP50.toFixed(2)} ms, p95 ${r.workP95.toFixed(2)} ms (${r.workFrames} frames)`);
+    report.drag = r;
+    assert.ok(r.workFrames > 20, `the drag redrew ${r.workFrames} frames`);
+    assert.ok(r.workP95 < 20, `page work p95 ${r.workP95.toFixed(2)} ms`);
+    assert.ok(r.intervalP50 < 20, `median frame interval ${r.intervalP50.toFixed(1)} ms`);
+    await artifact('studio/report.json', JSON.stringify(report, null, 1));
+  } finally {
+    await env.close();
+  }
+});
