@@ -465,7 +465,13 @@ export class Studio {
         throw new Error(`could not load the level file ${url}: ${e.message}`);
       }
       const name = new URL(url, location.href).pathname.split('/').pop() || 'level.json';
-      this.load(JSON.parse(text), /\.json$/i.test(name) ? name : `${name}.json`);
+      let doc;
+      try {
+        doc = JSON.parse(text);
+      } catch (e) {
+        throw new Error(`the level file ${url} is not JSON: ${e.message}`);
+      }
+      this.load(doc, /\.json$/i.test(name) ? name : `${name}.json`);
     } else if (p.get('level')) {
       this.openShipped(p.get('level'), false);
     } else {
@@ -627,6 +633,12 @@ export class Studio {
     this.validation = v;
     this.json = json;
     this.warnings = v.ok ? this.lint() : [];
+    this.showWarnings();
+    if (v.ok) this.probeNoTool(json);
+    // The DOM only when the verdict changes (a drag validates every frame).
+    const shown = `${v.ok ? 'ok' : v.text}\n${this.file}\n${this.sel?.kind}:${this.sel?.name}`;
+    if (shown === this.shownVerdict) return;
+    this.shownVerdict = shown;
     const box = this.validEl;
     box.dataset.state = v.ok ? 'valid' : 'invalid';
     box.replaceChildren();
@@ -641,9 +653,14 @@ export class Studio {
     }
     for (const b of [this.exportBtn, this.playBtn, this.watchBtn, this.mapRun]) if (b) b.disabled = !v.ok || (b === this.mapRun && !!this.job);
     this.exportBtn.title = v.ok ? 'Download the level file (JSON)' : 'Fix the error first: an invalid level cannot be exported';
-    this.warnEl.replaceChildren(...this.warnings.map((t) => el('li', {}, t)));
     this.markInvalid();
-    if (v.ok) this.probeNoTool(json);
+  }
+
+  showWarnings() {
+    const key = this.warnings.join('\n');
+    if (key === this.shownWarnings) return;
+    this.shownWarnings = key;
+    this.warnEl.replaceChildren(...this.warnings.map((t) => el('li', {}, t)));
   }
 
   /** Warnings the parser does not give: things that are allowed but probably not meant. */
@@ -676,7 +693,7 @@ export class Studio {
           this.noTool = { json: m.json, solved: m.outcome?.status === 'solved' };
           if (m.json === this.json && this.validation.ok) {
             this.warnings = this.lint();
-            this.warnEl.replaceChildren(...this.warnings.map((t) => el('li', {}, t)));
+            this.showWarnings();
           }
         };
       }
@@ -1098,6 +1115,7 @@ export class Studio {
   // ----- panels -----------------------------------------------------------------------------
 
   rebuildPanels() {
+    this.shownVerdict = null;
     this.renderList();
     this.renderProps();
     this.renderLevel();
@@ -1151,7 +1169,10 @@ export class Studio {
           input.classList.remove('invalid');
           commit(v);
         } });
-        syncs.push(() => { input.value = f.type === 'json' ? serialize(f.get()) : (f.get() ?? ''); });
+        syncs.push(() => {
+          const text = f.type === 'json' ? serialize(f.get()) : (f.get() ?? '');
+          if (document.activeElement !== input && input.value !== text) input.value = text;
+        });
       } else {
         const isNum = f.type === 'number';
         input = el('input', { id, type: isNum ? 'number' : 'text', step: isNum ? (f.step ?? 'any') : undefined, list: f.list,
@@ -1169,7 +1190,8 @@ export class Studio {
           } });
         syncs.push(() => {
           const v = f.get();
-          if (document.activeElement !== input) input.value = v === undefined || v === null ? '' : (isNum ? String(round(num(v), 3)) : String(v));
+          const text = v === undefined || v === null ? '' : (isNum ? String(round(num(v), 3)) : String(v));
+          if (document.activeElement !== input && input.value !== text) input.value = text;
         });
       }
       input.setAttribute('aria-label', f.label);
