@@ -561,6 +561,7 @@ export class Studio {
   edit(fn, { rebuild = true } = {}) {
     const before = { json: JSON.stringify(this.doc), file: this.file, sel: this.sel };
     fn();
+    this.writeTool();
     if (JSON.stringify(this.doc) === before.json && this.file === before.file) return;
     this.undoStack.push(before);
     if (this.undoStack.length > UNDO_LIMIT) this.undoStack.shift();
@@ -601,13 +602,41 @@ export class Studio {
 
   item(sel = this.sel) {
     if (!sel) return null;
+    if (sel.kind === 'tool') return this.toolItem(sel.name);
     const w = isObj(this.doc?.world) ? this.doc.world : {};
     const bag = sel.kind === 'block' ? w.blocks : w.objects;
     return isObj(bag) && isObj(bag[sel.name]) ? bag[sel.name] : null;
   }
 
   setItem(sel, o) {
+    if (sel.kind === 'tool') {
+      if (this.toolObj && ptsOk(o?.polys?.[0])) this.toolObj.obj = o;
+      this.writeTool();
+      return;
+    }
     this.bag(sel.kind)[sel.name] = o;
+  }
+
+  /** A tool being edited on the scene: its polygons as a Compound with the placement point at
+   * the scene's centre (edited like an object, written back relative to that point). */
+  toolItem(name) {
+    const polys = isObj(this.doc?.tools) ? this.doc.tools[name] : null;
+    if (!Array.isArray(polys)) return null;
+    const src = JSON.stringify(polys);
+    if (!this.toolObj || this.toolObj.name !== name || this.toolObj.src !== src) {
+      const { width, height } = this.sceneSize();
+      const cx = Math.round(width / 2), cy = Math.round(height / 2);
+      const obj = { type: 'Compound', polys: polys.map((p) => (ptsOk(p) ? p.map(([x, y]) => [x + cx, y + cy]) : p)) };
+      this.toolObj = { name, src, obj, cx, cy };
+    }
+    return this.toolObj.obj;
+  }
+
+  writeTool() {
+    const t = this.toolObj;
+    if (this.sel?.kind !== 'tool' || !t || t.name !== this.sel.name || !isObj(this.doc.tools)) return;
+    this.doc.tools[t.name] = t.obj.polys.map((p) => (ptsOk(p) ? p.map(([x, y]) => [round(x - t.cx), round(y - t.cy)]) : p));
+    t.src = JSON.stringify(this.doc.tools[t.name]);
   }
 
   text() {
@@ -752,7 +781,7 @@ export class Studio {
 
   duplicate() {
     const o = this.item();
-    if (!o) return;
+    if (!o || this.sel.kind === 'tool') return;
     const sel = this.sel;
     const name = uniqueName(this.allNames(), `${sel.name}2`);
     const copy = structuredClone(o);
@@ -773,7 +802,7 @@ export class Studio {
   }
 
   remove() {
-    if (!this.item()) return;
+    if (!this.item() || this.sel.kind === 'tool') return;
     const sel = this.sel;
     this.edit(() => {
       delete this.bag(sel.kind)[sel.name];
@@ -871,6 +900,10 @@ export class Studio {
   hit(p) {
     const sc = this.scene;
     if (!sc) return null;
+    if (this.sel?.kind === 'tool') {
+      const t = this.item();
+      if (t && pointLists(t).some((q) => pointInPoly(p.x, p.y, q))) return { ...this.sel };
+    }
     for (let i = sc.objects.length - 1; i >= 0; i--) {
       const o = sc.objects[i];
       const polys = o.shapes.filter((s) => s.type === 'polygon').map((s) => s.points);
@@ -969,6 +1002,7 @@ export class Studio {
         else o.vertices[pi] = q;
       }
     }
+    this.writeTool();
     op.moved = true;
     this.docChanged = true;
     this.dirty = true;
@@ -1051,6 +1085,16 @@ export class Studio {
       ctx.setLineDash([]);
     }
     const it = this.item();
+    if (it && this.sel.kind === 'tool') {
+      const t = this.toolObj;
+      v.drawGhost({ polys: this.doc.tools[t.name].filter((q) => ptsOk(q) && q.length >= 3), x: t.cx, y: t.cy, valid: true });
+      ctx.strokeStyle = '#b57800';
+      ctx.lineWidth = 1.5 * px * dpr;
+      const c = 8 * this.unitsPerCss();
+      ctx.beginPath();
+      ctx.moveTo(t.cx - c, t.cy); ctx.lineTo(t.cx + c, t.cy); ctx.moveTo(t.cx, t.cy - c); ctx.lineTo(t.cx, t.cy + c);
+      ctx.stroke();
+    }
     if (it) {
       const b = bbox(it);
       if (b) {
@@ -1128,7 +1172,9 @@ export class Studio {
 
   renderList() {
     const w = isObj(this.doc?.world) ? this.doc.world : {};
-    const items = [...entries(w.objects).map(([n, o]) => ['object', n, o?.type ?? '?']), ...entries(w.blocks).map(([n]) => ['block', n, 'Blocker'])];
+    const toolNames = Object.keys(isObj(this.doc?.tools) ? this.doc.tools : {});
+    const items = [...entries(w.objects).map(([n, o]) => ['object', n, o?.type ?? '?']), ...entries(w.blocks).map(([n]) => ['block', n, 'Blocker']),
+      ...toolNames.map((n) => ['tool', n, 'Tool'])];
     this.listEl.replaceChildren(...items.map(([kind, name, type]) => {
       const li = el('li', { dataset: { kind, name }, class: this.sel?.kind === kind && this.sel?.name === name ? 'selected' : '' },
         el('button', { type: 'button', class: 'link', onclick: () => this.select({ kind, name }) }, name), el('span', { class: 'type' }, type));
@@ -1216,6 +1262,7 @@ export class Studio {
       return;
     }
     const sel = this.sel;
+    if (sel.kind === 'tool') return this.renderToolProps(sel);
     const cur = () => this.item(sel);
     const put = (key, value) => {
       const it = cur();
@@ -1283,6 +1330,41 @@ export class Studio {
     const { box: fbox, sync } = this.fields('item', f);
     box.replaceChildren(el('h3', {}, `${sel.name} `, el('span', { class: 'type' }, type)), fbox,
       el('datalist', { id: 'studio-colours' }, Object.keys(PALETTE).map((c) => el('option', { value: c }))));
+    this.propSync = sync;
+  }
+
+  /** The panel of a tool edited on the scene: its size, a rotation, its polygons. */
+  renderToolProps(sel) {
+    const cur = () => this.item(sel);
+    const t = () => this.toolObj;
+    const b0 = () => bbox(cur()) ?? { cx: 0, cy: 0, w: 0, h: 0 };
+    const f = [
+      { id: 'x', label: 'Centre x (from the placement point)', type: 'number', get: () => b0().cx - t().cx, set: (v) => {
+        const it = cur(), from = structuredClone(it), d = v - (b0().cx - t().cx);
+        mapPoints(it, from, ([x, y]) => [x + d, y]);
+      }, field: 'polys' },
+      { id: 'y', label: 'Centre y', type: 'number', get: () => b0().cy - t().cy, set: (v) => {
+        const it = cur(), from = structuredClone(it), d = v - (b0().cy - t().cy);
+        mapPoints(it, from, ([x, y]) => [x, y + d]);
+      }, field: 'polys' },
+      { id: 'w', label: 'Width', type: 'number', get: () => b0().w, set: (v) => {
+        const it = cur(), from = structuredClone(it), b = b0(), k = b.w ? Math.max(0.01, v) / b.w : 1;
+        mapPoints(it, from, ([x, y]) => [b.cx + (x - b.cx) * k, y]);
+      }, field: 'polys' },
+      { id: 'h', label: 'Height', type: 'number', get: () => b0().h, set: (v) => {
+        const it = cur(), from = structuredClone(it), b = b0(), k = b.h ? Math.max(0.01, v) / b.h : 1;
+        mapPoints(it, from, ([x, y]) => [x, b.cy + (y - b.cy) * k]);
+      }, field: 'polys' },
+      { id: 'rotate', label: 'Rotate by (°)', type: 'number', get: () => 0, set: (v) => {
+        const it = cur(), from = structuredClone(it), a = (v * Math.PI) / 180, c = Math.cos(a), s = Math.sin(a), o = t();
+        mapPoints(it, from, ([x, y]) => [o.cx + (x - o.cx) * c - (y - o.cy) * s, o.cy + (x - o.cx) * s + (y - o.cy) * c]);
+      }, field: 'polys', note: 'about the placement point' },
+      { id: 'polys', label: 'Polygons relative to the placement point (JSON)', type: 'json', rows: 4,
+        get: () => this.doc.tools[sel.name], set: (v) => { this.doc.tools[sel.name] = v; this.toolObj = null; }, field: 'polys' },
+    ];
+    const { box: fbox, sync } = this.fields(`tool:${sel.name}`, f);
+    this.propsEl.replaceChildren(el('h3', {}, `${sel.name} `, el('span', { class: 'type' }, 'Tool, shown at the scene\'s centre (+: the placement point)')),
+      fbox, el('button', { type: 'button', class: 'secondary', onclick: () => this.select(null) }, 'Done'));
     this.propSync = sync;
   }
 
@@ -1371,7 +1453,8 @@ export class Studio {
       try {
         drawToolTile(tile, polys, tileWorld, 64, window.devicePixelRatio || 1, { selected: false, disabled: false });
       } catch { /* a tool that cannot be drawn: the parser names it */ }
-      tools.append(el('div', { class: 'studio-tool', dataset: { tool: name } }, tile, tbox));
+      const editBtn = el('button', { type: 'button', class: 'link', dataset: { editTool: name }, onclick: () => this.select({ kind: 'tool', name }) }, 'Edit on the scene');
+      tools.append(el('div', { class: 'studio-tool', dataset: { tool: name } }, el('div', { class: 'tile-col' }, tile, editBtn), tbox));
     }
     box.replaceChildren(lbox, gbox, tools);
   }

@@ -139,6 +139,7 @@ test('a level built from blank by pointer and keyboard, exported, equals the CLI
     await page.evaluate(() => document.activeElement.blur());
     await page.keyboard.press('Escape');
     await settle(page);
+    await page.evaluate(() => { document.querySelector('.studio-side').scrollTop = 0; });
     assert.equal(await valid(page), 'valid');
     await page.screenshot({ path: path.join(OUT, 'editor.png') });
 
@@ -259,6 +260,19 @@ test('an invalid edit is shown, highlighted and blocks export; paste and undo re
     await page.dispatchEvent('#studio', 'drop', { dataTransfer: dt });
     await page.waitForFunction(() => window.vtools.studio.file === 'Dropped.json');
     assert.equal((await obj(page, 'Ball')).radius, 20);
+    // A tool edited on the scene: obj3 (a bar 80 x 10, its placement point at the centre),
+    // widened by its corner without snapping (G), then undone.
+    await page.click('[data-edit-tool="obj3"]');
+    assert.equal(await selected(page), 'obj3');
+    await page.focus('#studio-canvas');
+    await page.keyboard.press('g');
+    await drag(page, [340, 305], [360, 305]);
+    assert.deepEqual(await page.evaluate(() => window.vtools.studio.doc.tools.obj3), [[[-40, -5], [-40, 5], [60, 5], [60, -5]]]);
+    await settle(page);
+    assert.equal(await valid(page), 'valid');
+    await page.keyboard.press('Control+z');
+    assert.deepEqual(await page.evaluate(() => window.vtools.studio.doc.tools.obj3), [[[-40, -5], [-40, 5], [40, 5], [40, -5]]]);
+    await page.keyboard.press('g');
     assert.deepEqual(env.errors.map(String), []);
   } finally {
     await env.close();
