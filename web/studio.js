@@ -762,6 +762,7 @@ export class Studio {
   select(sel) {
     this.sel = sel && this.item(sel) ? sel : null;
     this.rebuildPanels();
+    if (this.sel) this.propsEl.parentElement.scrollIntoView?.({ block: 'nearest' });
     this.dirty = true;
   }
 
