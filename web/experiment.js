@@ -8,7 +8,7 @@ import { protocolSequence, listSequence, randomId } from './prng.js';
 function randomKey() {
   return `${randomId().slice(5)}${randomId().slice(5)}`;
 }
-import { Store, markTrialSolved, completePending, postWithRetry, jatosSubmit, downloadLinks, safeName } from './log.js';
+import { Store, markTrialSolved, completePending, postWithRetry, jatosSubmit, downloadLinks, download, safeName } from './log.js';
 
 export const DEFAULT_CONFIG = {
   title: 'Virtual Tools',
@@ -25,6 +25,8 @@ export const DEFAULT_CONFIG = {
   redirectUrl: null,
   declineRedirectUrl: null,
   resultsUrl: null,
+  // Seconds to wait for the results server's answer before a POST counts as failed (and is retried).
+  uploadTimeoutS: 30,
   // Paragraphs of the consent page.
   consent: [
     'This study is about how people solve physical puzzles. You will play short levels of a game in which you ' +
@@ -75,17 +77,23 @@ export function validateConfig(raw, knownIds, source = 'configuration') {
   if (typeof cfg.shuffle !== 'boolean') fail(`'shuffle' must be true or false`);
   str('intro');
   if (cfg.intro != null && !known.has(cfg.intro)) fail(`'intro': '${cfg.intro}' is not a level`);
-  for (const k of ['timeLimitS', 'speed', 'autoResetMs']) {
+  for (const k of ['timeLimitS', 'speed', 'autoResetMs', 'uploadTimeoutS']) {
     if (typeof cfg[k] !== 'number' || !Number.isFinite(cfg[k]) || cfg[k] < 0) fail(`'${k}' must be a number >= 0`);
   }
   if (cfg.speed <= 0) fail(`'speed' must be positive`);
   for (const k of ['title', 'completionCode', 'redirectUrl', 'declineRedirectUrl', 'resultsUrl', 'contact']) str(k);
+  // Where the data go and where the participant is sent: https, or this page's own server.
+  // (Anything else could send the data in clear text or elsewhere, or run script: javascript:.)
   for (const k of ['redirectUrl', 'declineRedirectUrl', 'resultsUrl']) {
     if (cfg[k] != null) {
+      let u;
       try {
-        new URL(cfg[k], location.href);
+        u = new URL(cfg[k], location.href);
       } catch {
         fail(`'${k}' is not a URL: ${cfg[k]}`);
+      }
+      if (u.protocol !== 'https:' && u.origin !== location.origin) {
+        fail(`'${k}' must be an https: URL or on this page's own server (${location.origin}); refused: ${cfg[k]}`);
       }
     }
   }
@@ -153,10 +161,13 @@ export class Experiment {
    */
   constructor(o) {
     Object.assign(this, o);
-    this.store = new Store(`vtools:session:${this.ids.studyId ?? '-'}:${this.ids.pid}`);
+    this.store = new Store(`vtools:session:${this.ids.studyId ?? '-'}:${this.ids.pid}`, { durable: true });
     this.unlockTimer = 0;
     /** A reload continues the session where it was (the error page says so). */
     this.resumes = true;
+    /** Another tab of this browser has the session: this one shows a note and saves nothing. */
+    this.blocked = false;
+    this.storageWarned = false;
   }
 
   // ----- state ------------------------------------------------------------------------
@@ -186,14 +197,54 @@ export class Experiment {
   }
 
   save() {
+    if (this.blocked) return;
     // Counts the saves: of two documents of a session the server keeps the higher revision.
     this.state.revision = (this.state.revision ?? 0) + 1;
-    if (!this.store.save(this.state)) this.warn(`Your progress ${this.store.error}. Please do not reload this page.`);
+    if (this.store.save(this.state)) {
+      if (this.storageWarned) {
+        this.storageWarned = false;
+        this.warn('');
+        this.event('storage_ok');
+        this.store.save(this.state);
+      }
+      return;
+    }
+    // Nothing is lost while the page stays open (the session is in memory and is uploaded or
+    // downloaded at the end), but a reload would lose what was not saved: say so, offer the
+    // download now, and ask before the page is left.
+    if (!this.storageWarned) {
+      this.storageWarned = true;
+      this.event('storage_failed', { text: this.store.error });
+      this.warn(`Your progress ${this.store.error}. Please do not reload or close this page until the end, ` +
+        'and keep a copy of your data:', true);
+    }
   }
 
-  warn(text) {
-    this.ui.warning.textContent = text;
-    this.ui.warning.hidden = !text;
+  /** The warning line; `withDownload` adds a button that downloads the session as JSON. */
+  warn(text, withDownload = false) {
+    const w = this.ui.warning;
+    w.replaceChildren(text);
+    w.hidden = !text;
+    w.dataset.kind = withDownload ? 'storage' : '';
+    if (withDownload) {
+      const b = document.createElement('button');
+      b.type = 'button';
+      b.id = 'warning-download';
+      b.className = 'link';
+      b.dataset.download = 'json';
+      b.textContent = 'Download your data';
+      b.addEventListener('click', () => this.downloadDoc());
+      w.append(' ', b);
+    }
+  }
+
+  downloadDoc() {
+    download(`vtools_${safeName(this.state.pid)}.json`, JSON.stringify(this.doc(), null, 1), 'application/json');
+  }
+
+  /** The session's data are neither in this browser's storage nor confirmed by a server. */
+  unsaved() {
+    return this.state && !this.blocked && this.store.error != null && !this.state.upload?.done;
   }
 
   /** The document that is downloaded or uploaded. */
@@ -224,8 +275,81 @@ export class Experiment {
 
   // ----- flow -------------------------------------------------------------------------
 
-  start() {
+  /**
+   * One tab per session: the first tab of a participant holds a Web Lock named after the
+   * session for as long as it is open (the browser releases it when the tab closes or
+   * crashes). A later tab of the same participant waits a moment for it (a reload's old page
+   * may still hold it), then says that the study is open elsewhere, takes no placements and
+   * saves nothing; it continues by itself (reloads) once the other tab is gone. Without Web
+   * Locks (a page over plain http), a BroadcastChannel asks the open tabs instead.
+   */
+  async claim() {
+    const name = `vtools:${this.store.key}`;
+    let channel = null;
+    try {
+      channel = new BroadcastChannel(name);
+    } catch { /* no channel: no note to the other tab */ }
+    this.channel = channel;
+    let owned;
+    if (navigator.locks?.request) {
+      owned = await new Promise((resolve) => {
+        navigator.locks.request(name, { signal: AbortSignal.timeout(this.claimWaitMs ?? 1500) }, () => {
+          resolve(true);
+          return new Promise(() => {}); // held until the page goes away
+        }).catch(() => resolve(false));
+      });
+    } else if (channel) {
+      owned = await new Promise((resolve) => {
+        const t = setTimeout(() => resolve(true), 400);
+        channel.addEventListener('message', (e) => {
+          if (e.data?.type === 'owner') {
+            clearTimeout(t);
+            resolve(false);
+          }
+        });
+        channel.postMessage({ type: 'probe' });
+      });
+    } else {
+      owned = true;
+    }
+    if (owned) {
+      channel?.addEventListener('message', (e) => {
+        if (e.data?.type === 'probe') channel.postMessage({ type: 'owner' });
+        if (e.data?.type === 'blocked' && this.state) {
+          this.event('other_tab', { text: 'the session was opened in another tab, which was stopped' });
+          this.save();
+        }
+      });
+      return true;
+    }
+    this.blocked = true;
+    channel?.postMessage({ type: 'blocked' });
+    // Once the other tab is gone, this one continues the session.
+    if (navigator.locks?.request) {
+      navigator.locks.request(name, () => {
+        location.reload();
+        return new Promise(() => {});
+      });
+    }
+    return false;
+  }
+
+  showBlocked() {
+    // The tests' seam reads the rows: those saved so far, read-only.
     const stored = this.store.load();
+    this.state = stored && stored.v === 1 && stored.pid === this.ids.pid ? stored : this.fresh();
+    document.title = this.state.config.title;
+    this.ui.title.textContent = this.state.config.title;
+    this.page('other-tab', 'Open in another tab', [
+      'This study is already open in another tab or window of this browser. Please continue there and close ' +
+        'this one; nothing you do here would be recorded.',
+      'If you have closed the other one, this page continues by itself in a moment.',
+    ], []);
+  }
+
+  async start() {
+    if (!(await this.claim())) return this.showBlocked();
+    const stored = await this.store.loadDurable();
     if (this.store.error) this.warn(`Note: ${this.store.error}.`);
     if (stored && stored.v === 1 && stored.pid === this.ids.pid) {
       this.state = stored;
@@ -242,6 +366,10 @@ export class Experiment {
     // A resumed session keeps the settings it started with, even if the file changed since.
     this.player.speed = this.speedOverride ?? this.state.config.speed;
     this.player.autoResetMs = this.state.config.autoResetMs;
+    // While the session is only in memory, leaving the page asks first.
+    window.addEventListener('beforeunload', (e) => {
+      if (this.unsaved()) e.preventDefault();
+    });
     this.show();
   }
 
@@ -493,7 +621,8 @@ export class Experiment {
   sendProgress() {
     const url = this.serverUrl();
     if (!url) return;
-    postWithRetry(url, this.doc(), { tries: 3 }).catch((e) => console.warn(`progress not saved: ${e?.message ?? e}`));
+    postWithRetry(url, this.doc(), { tries: 3, timeoutMs: (this.state.config.uploadTimeoutS ?? 30) * 1000 })
+      .catch((e) => console.warn(`progress not saved: ${e?.message ?? e}`));
   }
 
   // ----- the end ----------------------------------------------------------------------
@@ -528,11 +657,29 @@ export class Experiment {
     const s = this.state;
     const c = s.config;
     const done = (via) => {
+      if (via === 'browser' && this.store.error) {
+        // No server, and the browser could not keep it: the data are safe once downloaded.
+        card.dataset.saved = 'download';
+        status.textContent = `Your data ${this.store.error}. Please download it (JSON below) and send it to the ` +
+          'researcher; your completion code appears after the download.';
+        const saved = () => {
+          if (s.upload.done) return;
+          s.upload = { done: true, error: null, via: 'download' };
+          this.event('saved', { text: 'download' });
+          this.save();
+          card.dataset.saved = 'yes';
+          status.textContent = 'Thank you: you have downloaded your data.';
+          this.complete(code);
+        };
+        card.querySelectorAll('[data-download]').forEach((b) => b.addEventListener('click', saved));
+        return;
+      }
       s.upload = { done: true, error: null, via };
       this.event('saved', { text: via });
       this.save();
       card.dataset.saved = 'yes';
-      status.textContent = via === 'browser' ? 'Your data is saved in this browser.' : 'Your data has been saved.';
+      status.textContent = via === 'browser' ? 'Your data is saved in this browser.'
+        : via === 'download' ? 'Thank you: you have downloaded your data.' : 'Your data has been saved.';
       this.complete(code);
     };
     if (s.upload.done) return done(s.upload.via);
@@ -545,6 +692,7 @@ export class Experiment {
       const url = c.resultsUrl ?? this.serverUrl();
       if (url) {
         await postWithRetry(url, this.doc(), {
+          timeoutMs: (c.uploadTimeoutS ?? 30) * 1000,
           onAttempt: (i, n) => (status.textContent = i === 1 ? 'Saving your data…' : `Saving your data (try ${i} of ${n})…`),
         });
         return done(c.resultsUrl ? 'post' : 'server');

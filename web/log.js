@@ -53,12 +53,88 @@ export function completePending(wasm, rows, canLoad = () => true) {
   }
 }
 
+// IndexedDB, for a second copy of a Store: Chromium writes localStorage to disk a few seconds
+// after a change (a browser killed in between loses the latest saves; measured in
+// www-tests/tests/faults.test.mjs), while an IndexedDB transaction is on disk when it completes.
+const IDB_NAME = 'vtools';
+const IDB_STORE = 'store';
+let idbPromise = null;
+
+function idb() {
+  idbPromise ??= new Promise((resolve) => {
+    try {
+      const req = indexedDB.open(IDB_NAME, 1);
+      req.onupgradeneeded = () => req.result.createObjectStore(IDB_STORE);
+      req.onsuccess = () => resolve(req.result);
+      req.onerror = () => resolve(null);
+      req.onblocked = () => resolve(null);
+    } catch {
+      resolve(null); // no IndexedDB here: localStorage alone
+    }
+  });
+  return idbPromise;
+}
+
+async function idbDo(mode, fn) {
+  const db = await idb();
+  if (!db) throw new Error('IndexedDB is not available');
+  return new Promise((resolve, reject) => {
+    const tx = db.transaction(IDB_STORE, mode);
+    const req = fn(tx.objectStore(IDB_STORE));
+    tx.oncomplete = () => resolve(req.result);
+    tx.onerror = () => reject(tx.error);
+    tx.onabort = () => reject(tx.error ?? new Error('IndexedDB transaction aborted'));
+  });
+}
+
 /** JSON in localStorage under one key, with loud failures (a full or disabled storage must
- * not silently lose data). */
+ * not silently lose data). `durable`: also a copy in IndexedDB (written after each save, the
+ * latest state only), which `loadDurable` prefers when it is newer (a higher `revision`). */
 export class Store {
-  constructor(key) {
+  constructor(key, { durable = false } = {}) {
     this.key = key;
     this.error = null;
+    this.durable = durable;
+    this.pending = null;
+    this.writing = null;
+    this.mirrorError = null;
+  }
+
+  /** The saved value: localStorage's, or IndexedDB's copy when that one is newer. */
+  async loadDurable() {
+    const local = this.load();
+    if (!this.durable) return local;
+    let copy = null;
+    try {
+      const text = await idbDo('readonly', (st) => st.get(this.key));
+      copy = typeof text === 'string' ? JSON.parse(text) : null;
+    } catch { /* no copy */ }
+    if (copy && (!local || (copy.revision ?? 0) > (local.revision ?? 0))) return copy;
+    return local;
+  }
+
+  /** Writes the latest saved text to IndexedDB; one transaction at a time. */
+  mirror(text) {
+    this.pending = text;
+    this.writing ??= (async () => {
+      while (this.pending != null) {
+        const t = this.pending;
+        this.pending = null;
+        try {
+          await idbDo('readwrite', (st) => st.put(t, this.key));
+          this.mirrorError = null;
+        } catch (e) {
+          this.mirrorError = e;
+        }
+      }
+      this.writing = null;
+    })();
+  }
+
+  /** Resolves once the last save is in IndexedDB too (or could not be written there). */
+  async flushed() {
+    while (this.writing) await this.writing;
+    return this.mirrorError == null;
   }
 
   load() {
@@ -83,12 +159,18 @@ export class Store {
   }
 
   save(value) {
+    const text = JSON.stringify(value);
+    if (this.durable) this.mirror(text);
     try {
-      localStorage.setItem(this.key, JSON.stringify(value));
+      localStorage.setItem(this.key, text);
       this.error = null;
+      this.full = false;
       return true;
     } catch (e) {
-      this.error = `could not save in this browser (${e.name}: ${e.message})`;
+      // QuotaExceededError (code 22; Firefox: NS_ERROR_DOM_QUOTA_REACHED): the storage is full.
+      this.full = e?.name === 'QuotaExceededError' || e?.code === 22 || e?.name === 'NS_ERROR_DOM_QUOTA_REACHED';
+      this.error = this.full ? 'could not be saved in this browser: its storage is full'
+        : `could not be saved in this browser (${e.name}: ${e.message})`;
       return false;
     }
   }
@@ -97,27 +179,31 @@ export class Store {
     try {
       localStorage.removeItem(this.key);
     } catch { /* nothing stored then */ }
+    if (this.durable) idbDo('readwrite', (st) => st.delete(this.key)).catch(() => {});
   }
 }
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
 /**
- * POSTs `doc` as JSON to `url`, retrying on network errors and non-2xx answers with
- * exponential backoff (delayMs, 2 delayMs, ...). Resolves when the server accepted it;
- * rejects with the last error after `tries` attempts.
+ * POSTs `doc` as JSON to `url`, retrying on network errors, non-2xx answers and answers that
+ * take longer than `timeoutMs` with exponential backoff (delayMs, 2 delayMs, ...). Resolves
+ * when the server accepted it; rejects with the last error after `tries` attempts. A retry
+ * sends the same document again: the server recognises it by its `sessionKey` (one per
+ * session) and `revision`, so a POST that arrived but whose answer was lost is stored once.
  */
-export async function postWithRetry(url, doc, { tries = 6, delayMs = 1000, onAttempt = () => {} } = {}) {
+export async function postWithRetry(url, doc, { tries = 6, delayMs = 1000, timeoutMs = 30000, onAttempt = () => {} } = {}) {
   const body = JSON.stringify(doc);
   let last;
   for (let i = 0; i < tries; i++) {
     onAttempt(i + 1, tries);
     try {
-      const res = await fetch(url, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body });
+      const signal = timeoutMs > 0 ? AbortSignal.timeout(timeoutMs) : undefined;
+      const res = await fetch(url, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body, signal });
       if (res.ok) return true;
       last = new Error(`the server answered ${res.status} ${res.statusText}`);
     } catch (e) {
-      last = e;
+      last = e?.name === 'TimeoutError' ? new Error(`the server did not answer within ${timeoutMs / 1000} s`) : e;
     }
     if (i + 1 < tries) await sleep(delayMs * 2 ** i);
   }

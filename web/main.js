@@ -131,7 +131,7 @@ async function boot() {
       serverResults,
     });
     controller.onLayout = () => layout(player);
-    controller.start();
+    await controller.start();
   } else {
     shell.dataLinks.parentElement.hidden = false;
     controller = new FreePlay({ wasm, player, ui: shell, levels, params: p, watch: Boolean(p.get('watch')) });
