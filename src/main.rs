@@ -255,6 +255,29 @@ fn write(path: &Path, text: &str) -> Result<(), String> {
     std::fs::write(path, text).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
+/// Levels named by a `--levels`-style argument: a group (`original`, `validation`, `all`),
+/// comma-separated ids and level files (`.json`, in the authors' schema) in any mix;
+/// built-in levels come in catalog order, then the files in the order given.
+fn load_levels(spec: &str) -> Result<Vec<vtools::Level>, String> {
+    let (files, ids): (Vec<&str>, Vec<&str>) =
+        spec.split(',').map(str::trim).filter(|s| !s.is_empty()).partition(|s| s.ends_with(".json"));
+    let mut levels = Vec::new();
+    if !ids.is_empty() || files.is_empty() {
+        let ids = catalog::resolve(&ids.join(",")).map_err(|e| e.to_string())?;
+        for id in vtools::agent::eval::catalog_order(&ids) {
+            levels.push(catalog::load(&id).map_err(|e| e.to_string())?);
+        }
+    }
+    for f in files {
+        let lv = load_level(f)?;
+        if levels.iter().any(|l: &vtools::Level| l.id == lv.id) {
+            return Err(format!("{f}: level id '{}' is given twice", lv.id));
+        }
+        levels.push(lv);
+    }
+    Ok(levels)
+}
+
 /// A built-in level id, or the path of a level file in the authors' schema.
 fn load_level(arg: &str) -> Result<vtools::Level, String> {
     if arg.ends_with(".json") {
@@ -458,12 +481,12 @@ fn run(cli: &Cli) -> Result<(), String> {
             if !(*step > 0.0) {
                 return Err(format!("--step must be positive, got {step}"));
             }
-            let ids = catalog::resolve(level).map_err(|e| e.to_string())?;
+            let levels = load_levels(level)?;
             let start = std::time::Instant::now();
             let mut all = BTreeMap::new();
             let mut csv = String::from("level,tool,x,y,valid,solved\n");
-            for id in ids {
-                let lv = catalog::load(id).map_err(|e| e.to_string())?;
+            for lv in &levels {
+                let id = lv.id.as_str();
                 let pts = vtools::grid::grid_points(&lv, *step, &cfg);
                 for p in &pts {
                     let (valid, solved) = (p.solved.is_some(), p.solved == Some(true));
@@ -611,10 +634,9 @@ fn eval_cmd(
     use vtools::agent::eval::{self, EvalSpec, Shard};
     let model = model.parse().map_err(|e: vtools::agent::AgentError| e.to_string())?;
     let shard = shard.map(|s| s.parse::<Shard>()).transpose().map_err(|e| e.to_string())?;
-    let ids = catalog::resolve(levels).map_err(|e| e.to_string())?;
     let cfg = agent_config(config)?;
     let max_attempts = cfg.max_attempts;
-    let spec = EvalSpec { levels: eval::catalog_order(&ids), model, cfg, physics, runs, seed, shard };
+    let spec = EvalSpec { levels: load_levels(levels)?, model, cfg, physics, runs, seed, shard };
     let total = eval::jobs(spec.levels.len(), runs, shard).len();
     let bar = indicatif::ProgressBar::new(total as u64);
     bar.set_style(

@@ -215,8 +215,8 @@ fn config_loads_with_defaults_and_rejects_unknown_fields() {
 #[test]
 fn sharded_eval_merges_into_the_unsharded_output() {
     let spec = |shard| EvalSpec {
-        // Listed out of catalog order: the output is in catalog order anyway.
-        levels: eval::catalog_order(&["Gap", "Basic"]),
+        // Listed out of catalog order: catalog_order sorts them.
+        levels: eval::catalog_order(&["Gap", "Basic"]).iter().map(|id| catalog::load(id).unwrap()).collect(),
         model: Model::Ssup,
         cfg: small(),
         physics: PhysicsConfig::default(),

@@ -114,8 +114,9 @@ pub fn run_one(
 /// What to evaluate.
 #[derive(Clone, Debug)]
 pub struct EvalSpec {
-    /// Level ids (put in catalog order).
-    pub levels: Vec<String>,
+    /// The levels, in the order their runs are written (the CLI: catalog order, then files
+    /// in the order given).
+    pub levels: Vec<Level>,
     pub model: Model,
     pub cfg: AgentConfig,
     pub physics: PhysicsConfig,
@@ -167,9 +168,7 @@ pub fn jobs(levels: usize, runs: usize, shard: Option<Shard>) -> Vec<(usize, usi
 /// each run, from any thread (progress bars).
 pub fn eval(spec: &EvalSpec, done: &(dyn Fn() + Sync)) -> Result<EvalResult, AgentError> {
     spec.cfg.validate()?;
-    let ids: Vec<&str> = spec.levels.iter().map(|s| s.as_str()).collect();
-    let order = catalog_order(&ids);
-    let levels: Vec<Level> = order.iter().map(|id| catalog::load(id)).collect::<Result<_, _>>()?;
+    let levels = &spec.levels;
     let jobs = jobs(levels.len(), spec.runs, spec.shard);
     let results = crate::par::map(&jobs, |&(l, idx)| {
         let r = run_one(&levels[l], spec.model, &spec.cfg, &spec.physics, spec.seed, idx);
