@@ -69,26 +69,115 @@ pub struct Unit {
     pub attempts: f64,
 }
 
+/// f64 in `total_cmp` order, as a map key.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct TotalF64(f64);
+impl Eq for TotalF64 {}
+impl PartialOrd for TotalF64 {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for TotalF64 {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&o.0)
+    }
+}
+
+/// One participant on one level while the file streams by. Their placements in the window,
+/// in (AttemptNum, Time) order with ties in file order, decide `solved_at`: 1 + the number
+/// of placements before the first successful one. Only the distinct (AttemptNum, Time) keys up
+/// to the earliest success so far are kept (a later row can only come before it or count), so
+/// the state is bounded by the participant's placements on the level, never by the file.
+#[derive(Clone, Debug, Default)]
+struct HumanUnit {
+    /// Placements in the window.
+    n: usize,
+    /// Per key up to the earliest success: (rows, rows before the first success with this key,
+    /// whether one succeeded).
+    keys: BTreeMap<(i64, TotalF64), (usize, usize, bool)>,
+    /// The earliest successful key so far.
+    best: Option<(i64, TotalF64)>,
+}
+
+impl HumanUnit {
+    fn add(&mut self, attempt: i64, time_ms: f64, success: bool) {
+        self.n += 1;
+        let key = (attempt, TotalF64(time_ms));
+        if self.best.is_some_and(|b| key > b) {
+            return;
+        }
+        let e = self.keys.entry(key).or_insert((0, 0, false));
+        e.0 += 1;
+        if !e.2 {
+            if success {
+                e.2 = true;
+            } else {
+                e.1 += 1;
+            }
+        }
+        if success && self.best.is_none_or(|b| key < b) {
+            self.best = Some(key);
+            // Keys after the new earliest success only count in `n`.
+            let mut tail = self.keys.split_off(&key);
+            let v = tail.remove(&key).expect("just inserted");
+            self.keys.insert(key, v);
+        }
+    }
+
+    fn solved_at(&self) -> Option<usize> {
+        let mut before = 0;
+        for (rows, ahead, ok) in self.keys.values() {
+            if *ok {
+                return Some(before + ahead + 1);
+            }
+            before += rows;
+        }
+        None
+    }
+}
+
+/// Per-participant results by level, built a row at a time ([`Self::add`]): memory grows with
+/// participants x levels (each participant keeps [`HumanUnit`]'s bounded state), not with rows.
+#[derive(Clone, Debug, Default)]
+pub struct HumanUnits {
+    levels: BTreeMap<String, BTreeMap<String, HumanUnit>>,
+}
+
+impl HumanUnits {
+    pub fn add(&mut self, r: &PlacementRow) {
+        let people = match self.levels.get_mut(&r.trial) {
+            Some(p) => p,
+            None => self.levels.entry(r.trial.clone()).or_default(),
+        };
+        let unit = match people.get_mut(&r.id) {
+            Some(u) => u,
+            None => people.entry(r.id.clone()).or_default(),
+        };
+        if r.time_ms < WINDOW_MS {
+            unit.add(r.attempt, r.time_ms, r.success_place);
+        }
+    }
+
+    pub fn finish(self) -> BTreeMap<String, Vec<Unit>> {
+        self.levels
+            .into_iter()
+            .map(|(trial, people)| {
+                let units = people
+                    .into_iter()
+                    .map(|(id, u)| Unit { id, solved_at: u.solved_at(), attempts: u.n as f64 })
+                    .collect();
+                (trial, units)
+            })
+            .collect()
+    }
+}
+
 /// Per-participant results by level.
 pub fn human_units(rows: &[PlacementRow]) -> BTreeMap<String, Vec<Unit>> {
-    let mut by: BTreeMap<&str, BTreeMap<&str, Vec<&PlacementRow>>> = BTreeMap::new();
-    for r in rows {
-        by.entry(&r.trial).or_default().entry(&r.id).or_default().push(r);
-    }
-    by.into_iter()
-        .map(|(trial, people)| {
-            let units = people
-                .into_iter()
-                .map(|(id, mut rs)| {
-                    rs.retain(|r| r.time_ms < WINDOW_MS);
-                    rs.sort_by(|a, b| a.attempt.cmp(&b.attempt).then(a.time_ms.total_cmp(&b.time_ms)));
-                    let solved_at = rs.iter().position(|r| r.success_place).map(|i| i + 1);
-                    Unit { id: id.to_string(), solved_at, attempts: rs.len() as f64 }
-                })
-                .collect();
-            (trial.to_string(), units)
-        })
-        .collect()
+    let mut b = HumanUnits::default();
+    rows.iter().for_each(|r| b.add(r));
+    b.finish()
 }
 
 /// Model runs by level, plus the runs whose rows disagree on `TotalAttempts`.
@@ -100,11 +189,18 @@ pub struct ModelUnits {
     pub inconsistent: Vec<(String, i64)>,
 }
 
-/// Groups model rows into runs. `file` names the source in errors.
-pub fn model_units(file: &str, rows: &[ModelRow]) -> Result<ModelUnits, CompareError> {
-    let mut runs: BTreeMap<&str, BTreeMap<i64, i64>> = BTreeMap::new();
-    let mut inconsistent = Vec::new();
-    for r in rows {
+/// Model runs grouped a row at a time ([`Self::add`]): one `TotalAttempts` per run, so memory
+/// grows with runs, not rows.
+#[derive(Clone, Debug, Default)]
+pub struct ModelUnitsBuilder {
+    runs: BTreeMap<String, BTreeMap<i64, i64>>,
+    inconsistent: Vec<(String, i64)>,
+    seen_inconsistent: std::collections::HashSet<(String, i64)>,
+}
+
+impl ModelUnitsBuilder {
+    /// Adds a row; `file` names the source in errors.
+    pub fn add(&mut self, file: &str, r: &ModelRow) -> Result<(), CompareError> {
         if !(1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
             return Err(CompareError::BadTotalAttempts {
                 file: file.to_string(),
@@ -112,27 +208,47 @@ pub fn model_units(file: &str, rows: &[ModelRow]) -> Result<ModelUnits, CompareE
                 value: r.total_attempts,
             });
         }
-        let first = *runs.entry(&r.trial).or_default().entry(r.idx).or_insert(r.total_attempts);
-        let key = (r.trial.clone(), r.idx);
-        if first != r.total_attempts && !inconsistent.contains(&key) {
-            inconsistent.push(key);
+        let runs = match self.runs.get_mut(&r.trial) {
+            Some(x) => x,
+            None => self.runs.entry(r.trial.clone()).or_default(),
+        };
+        let first = *runs.entry(r.idx).or_insert(r.total_attempts);
+        if first != r.total_attempts {
+            let key = (r.trial.clone(), r.idx);
+            if self.seen_inconsistent.insert(key.clone()) {
+                self.inconsistent.push(key);
+            }
         }
+        Ok(())
     }
-    let levels = runs
-        .into_iter()
-        .map(|(trial, rs)| {
-            let units = rs
-                .into_iter()
-                .map(|(idx, total)| Unit {
-                    id: idx.to_string(),
-                    solved_at: (total < UNSOLVED_TOTAL).then_some(total as usize),
-                    attempts: total.min(ATTEMPT_CAP) as f64,
-                })
-                .collect();
-            (trial.to_string(), units)
-        })
-        .collect();
-    Ok(ModelUnits { levels, inconsistent })
+
+    pub fn finish(self) -> ModelUnits {
+        let levels = self
+            .runs
+            .into_iter()
+            .map(|(trial, rs)| {
+                let units = rs
+                    .into_iter()
+                    .map(|(idx, total)| Unit {
+                        id: idx.to_string(),
+                        solved_at: (total < UNSOLVED_TOTAL).then_some(total as usize),
+                        attempts: total.min(ATTEMPT_CAP) as f64,
+                    })
+                    .collect();
+                (trial, units)
+            })
+            .collect();
+        ModelUnits { levels, inconsistent: self.inconsistent }
+    }
+}
+
+/// Groups model rows into runs. `file` names the source in errors.
+pub fn model_units(file: &str, rows: &[ModelRow]) -> Result<ModelUnits, CompareError> {
+    let mut b = ModelUnitsBuilder::default();
+    for r in rows {
+        b.add(file, r)?;
+    }
+    Ok(b.finish())
 }
 
 fn accuracy(units: &[Unit]) -> f64 {
@@ -390,7 +506,37 @@ pub fn compare_csv(
     model_text: &str,
     opts: &Options,
 ) -> Result<(Comparison, Vec<DataError>), CompareError> {
-    let humans = data::read_placements(humans_file, humans_text)?;
+    let mut humans = HumanUnits::default();
+    for r in data::placements(humans_file, humans_text.as_bytes())? {
+        humans.add(&r?);
+    }
     let (model, skipped) = data::read_model_rows(model_file, model_text, true)?;
-    Ok((compare(&humans, model_file, &model, opts)?, skipped))
+    let model = model_units(model_file, &model)?;
+    Ok((compare_units(&humans.finish(), &model, opts)?, skipped))
+}
+
+/// Reads both CSVs a record at a time, aggregating as it goes (memory grows with participants
+/// and runs, not with rows): the streaming form of [`compare_csv`] that `vtools compare` uses.
+/// Unreadable model lines are skipped and counted (as in [`compare_csv`]); unreadable human
+/// lines are errors unless `skip_bad_humans`. Returns the comparison and what each reader left
+/// out (humans, model).
+pub fn compare_readers<H: std::io::Read, M: std::io::Read>(
+    humans: data::PlacementReader<H>,
+    model: data::ModelReader<M>,
+    skip_bad_humans: bool,
+    opts: &Options,
+) -> Result<(Comparison, data::Skipped, data::Skipped), CompareError> {
+    let mut hu = HumanUnits::default();
+    let mut humans = humans.skip_bad(skip_bad_humans);
+    for r in &mut humans {
+        hu.add(&r?);
+    }
+    let mut model = model.skip_bad(true);
+    let mut mu = ModelUnitsBuilder::default();
+    let file = model.file().to_string();
+    for r in &mut model {
+        mu.add(&file, &r?)?;
+    }
+    let cmp = compare_units(&hu.finish(), &mu.finish(), opts)?;
+    Ok((cmp, humans.skipped().clone(), model.skipped().clone()))
 }

@@ -63,67 +63,207 @@ impl LevelPrint {
     }
 }
 
-/// Fingerprints of every level of a run file, by level id.
-pub fn fingerprint(rows: &[ModelRow]) -> BTreeMap<String, LevelPrint> {
-    let mut runs: BTreeMap<&str, BTreeMap<i64, Vec<&ModelRow>>> = BTreeMap::new();
-    for r in rows {
-        runs.entry(&r.trial).or_default().entry(r.idx).or_default().push(r);
-    }
-    runs.into_iter().map(|(trial, rs)| (trial.to_string(), level_print(rs.into_values().collect()))).collect()
+/// A placement that may be a run's first or second (by AttemptNum, ties in file order).
+#[derive(Clone, Debug)]
+struct Pick {
+    attempt: i64,
+    seq: u64,
+    tool: String,
+    x: f64,
+    y: f64,
+    total: i64,
 }
 
-fn level_print(mut runs: Vec<Vec<&ModelRow>>) -> LevelPrint {
-    let n = runs.len() as f64;
-    let (mut solved, mut first, mut attempts) = (0usize, 0usize, 0.0);
-    let mut solved_at = vec![0usize; CURVE_LEN];
-    let (mut placements, mut repeats, mut repeat_runs, mut whole, mut whole_first) = (0, 0, 0, 0, 0);
-    let (mut second, mut same_spot) = (0usize, 0usize);
-    let mut tools: BTreeMap<String, usize> = BTreeMap::new();
-    for run in &mut runs {
-        run.sort_by_key(|r| r.attempt);
-        // The first row's TotalAttempts, as the paper's statistics read it.
-        let total = run[0].total_attempts;
-        if total < UNSOLVED_TOTAL {
-            solved += 1;
-            for s in solved_at.iter_mut().skip(total as usize - 1) {
+/// One run while its rows stream by: counts, its distinct placements (for repeats; bounded by
+/// the run's length) and its first two placements. Rows may come in any order within the run.
+#[derive(Clone, Debug, Default)]
+struct RunState {
+    placements: usize,
+    whole: usize,
+    seen: HashSet<(String, u64, u64)>,
+    first: Option<Pick>,
+    second: Option<Pick>,
+}
+
+impl RunState {
+    fn add(&mut self, r: &ModelRow, seq: u64) {
+        self.placements += 1;
+        self.whole += (r.y == r.y.trunc()) as usize;
+        let key = (r.tool.clone(), r.x.to_bits(), r.y.to_bits());
+        self.seen.insert(key);
+        let p = Pick { attempt: r.attempt, seq, tool: r.tool.clone(), x: r.x, y: r.y, total: r.total_attempts };
+        let before = |a: &Pick, b: &Option<Pick>| b.as_ref().is_none_or(|b| (a.attempt, a.seq) < (b.attempt, b.seq));
+        if before(&p, &self.first) {
+            self.second = self.first.replace(p);
+        } else if before(&p, &self.second) {
+            self.second = Some(p);
+        }
+    }
+}
+
+/// A level's sums over its runs.
+#[derive(Clone, Debug, Default)]
+struct LevelSums {
+    runs: usize,
+    solved: usize,
+    first: usize,
+    attempts: f64,
+    solved_at: [usize; CURVE_LEN],
+    placements: usize,
+    repeats: usize,
+    repeat_runs: usize,
+    whole: usize,
+    whole_first: usize,
+    second: usize,
+    same_spot: usize,
+    tools: BTreeMap<String, usize>,
+}
+
+impl LevelSums {
+    fn add(&mut self, run: RunState) {
+        let Some(a) = run.first else { return };
+        // The first placement's TotalAttempts, as the paper's statistics read it.
+        let total = a.total;
+        self.runs += 1;
+        if (1..UNSOLVED_TOTAL).contains(&total) {
+            self.solved += 1;
+            for s in self.solved_at.iter_mut().skip(total as usize - 1) {
                 *s += 1;
             }
         }
-        first += (total == 1) as usize;
-        attempts += total.min(ATTEMPT_CAP) as f64;
-        let mut seen: HashSet<(&str, u64, u64)> = HashSet::new();
-        let mut repeated = false;
-        for r in run.iter() {
-            placements += 1;
-            if !seen.insert((r.tool.as_str(), r.x.to_bits(), r.y.to_bits())) {
-                repeats += 1;
-                repeated = true;
-            }
-            whole += (r.y == r.y.trunc()) as usize;
+        self.first += (total == 1) as usize;
+        self.attempts += total.clamp(0, ATTEMPT_CAP) as f64;
+        let repeats = run.placements - run.seen.len();
+        self.placements += run.placements;
+        self.repeats += repeats;
+        self.repeat_runs += (repeats > 0) as usize;
+        self.whole += run.whole;
+        self.whole_first += (a.y == a.y.trunc()) as usize;
+        if let Some(b) = &run.second {
+            self.second += 1;
+            self.same_spot += (a.x == b.x && a.y == b.y && a.tool != b.tool) as usize;
         }
-        repeat_runs += repeated as usize;
-        whole_first += (run[0].y == run[0].y.trunc()) as usize;
-        *tools.entry(run[0].tool.clone()).or_default() += 1;
-        if let [a, b, ..] = run.as_slice() {
-            second += 1;
-            same_spot += (a.x == b.x && a.y == b.y && a.tool != b.tool) as usize;
+        *self.tools.entry(a.tool).or_default() += 1;
+    }
+
+    fn print(self) -> LevelPrint {
+        let n = self.runs as f64;
+        let share = |k: usize, d: usize| if d == 0 { 0.0 } else { k as f64 / d as f64 };
+        LevelPrint {
+            runs: self.runs,
+            placements: self.placements,
+            solve: self.solved as f64 / n,
+            first: self.first as f64 / n,
+            attempts: self.attempts / n,
+            curve: self.solved_at.iter().map(|&s| s as f64 / n).collect(),
+            repeat: share(self.repeats, self.placements),
+            repeat_runs: self.repeat_runs as f64 / n,
+            whole_y: share(self.whole, self.placements),
+            whole_y_first: self.whole_first as f64 / n,
+            same_spot_second: share(self.same_spot, self.second),
+            first_tools: self.tools.into_iter().map(|(t, k)| (t, k as f64 / n)).collect(),
+            repeats: self.repeats,
         }
     }
-    let share = |k: usize, d: usize| if d == 0 { 0.0 } else { k as f64 / d as f64 };
-    LevelPrint {
-        runs: runs.len(),
-        placements,
-        solve: solved as f64 / n,
-        first: first as f64 / n,
-        attempts: attempts / n,
-        curve: solved_at.iter().map(|&s| s as f64 / n).collect(),
-        repeat: share(repeats, placements),
-        repeat_runs: repeat_runs as f64 / n,
-        whole_y: share(whole, placements),
-        whole_y_first: whole_first as f64 / n,
-        same_spot_second: share(same_spot, second),
-        first_tools: tools.into_iter().map(|(t, k)| (t, k as f64 / n)).collect(),
-        repeats,
+}
+
+/// Fingerprints of every level of a run file, by level id (rows of a run may be anywhere).
+pub fn fingerprint(rows: &[ModelRow]) -> BTreeMap<String, LevelPrint> {
+    let mut runs: BTreeMap<&str, BTreeMap<i64, RunState>> = BTreeMap::new();
+    for (seq, r) in rows.iter().enumerate() {
+        runs.entry(&r.trial).or_default().entry(r.idx).or_default().add(r, seq as u64);
+    }
+    runs.into_iter()
+        .map(|(trial, rs)| {
+            let mut sums = LevelSums::default();
+            rs.into_values().for_each(|run| sums.add(run));
+            (trial.to_string(), sums.print())
+        })
+        .collect()
+}
+
+/// Why [`Fingerprinter::add`] refused a row.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FingerprintError {
+    #[error("{file}: line {line}: TotalAttempts {value} is outside 1..={UNSOLVED_TOTAL}")]
+    BadTotalAttempts { file: String, line: u64, value: i64 },
+    /// A run's rows are not together (every file `vtools eval` and the authors wrote has them
+    /// together); [`fingerprint`] on the rows in memory handles it.
+    #[error("{file}: line {line}: run {idx} of {trial} continues after other runs' rows")]
+    RunSplit { file: String, line: u64, trial: String, idx: i64 },
+}
+
+/// [`fingerprint`] a row at a time, for a file whose runs' rows are together: only the open
+/// run's state is kept (its distinct placements), each finished run is added to its level's
+/// sums, and the finished runs' Idx values, kept per level as ranges, detect a run that comes
+/// back ([`FingerprintError::RunSplit`]). Files write a level's runs in Idx order, so the
+/// ranges are one or a few per level and memory does not grow with the file; in the worst case
+/// (Idx values in random order) it grows by one range per run, never with a run's rows.
+#[derive(Debug, Default)]
+pub struct Fingerprinter {
+    file: String,
+    levels: BTreeMap<String, LevelSums>,
+    open: Option<(String, i64, RunState)>,
+    finished: BTreeMap<String, Ranges>,
+    seq: u64,
+}
+
+/// A set of integers as disjoint inclusive ranges, start -> end.
+#[derive(Debug, Default)]
+struct Ranges(BTreeMap<i64, i64>);
+
+impl Ranges {
+    fn contains(&self, x: i64) -> bool {
+        self.0.range(..=x).next_back().is_some_and(|(_, &end)| end >= x)
+    }
+
+    fn insert(&mut self, x: i64) {
+        if self.contains(x) {
+            return;
+        }
+        let left = self.0.range(..x).next_back().filter(|(_, &end)| end == x - 1).map(|(&s, _)| s);
+        let right = x.checked_add(1).and_then(|n| self.0.remove(&n).map(|end| end));
+        let start = left.unwrap_or(x);
+        self.0.insert(start, right.unwrap_or(x));
+    }
+}
+
+impl Fingerprinter {
+    /// `file` names the source in errors.
+    pub fn new(file: &str) -> Self {
+        Fingerprinter { file: file.to_string(), ..Default::default() }
+    }
+
+    fn close(&mut self) {
+        if let Some((trial, idx, run)) = self.open.take() {
+            self.finished.entry(trial.clone()).or_default().insert(idx);
+            self.levels.entry(trial).or_default().add(run);
+        }
+    }
+
+    pub fn add(&mut self, r: &ModelRow) -> Result<(), FingerprintError> {
+        if !(1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
+            let (file, line, value) = (self.file.clone(), r.line, r.total_attempts);
+            return Err(FingerprintError::BadTotalAttempts { file, line, value });
+        }
+        let same = self.open.as_ref().is_some_and(|(t, i, _)| *t == r.trial && *i == r.idx);
+        if !same {
+            self.close();
+            if self.finished.get(&r.trial).is_some_and(|f| f.contains(r.idx)) {
+                let (file, line, trial, idx) = (self.file.clone(), r.line, r.trial.clone(), r.idx);
+                return Err(FingerprintError::RunSplit { file, line, trial, idx });
+            }
+            self.open = Some((r.trial.clone(), r.idx, RunState::default()));
+        }
+        self.seq += 1;
+        self.open.as_mut().expect("opened above").2.add(r, self.seq);
+        Ok(())
+    }
+
+    pub fn finish(mut self) -> BTreeMap<String, LevelPrint> {
+        self.close();
+        debug_assert!(self.finished.values().all(|r| r.0.iter().all(|(s, e)| s <= e)));
+        self.levels.into_iter().map(|(k, s)| (k, s.print())).collect()
     }
 }
 
@@ -170,7 +310,11 @@ pub struct ModelComparison {
 
 /// Compares two run files level by level.
 pub fn compare_models(model: &[ModelRow], reference: &[ModelRow]) -> ModelComparison {
-    let (a, b) = (fingerprint(model), fingerprint(reference));
+    compare_prints(fingerprint(model), fingerprint(reference))
+}
+
+/// Compares two files' fingerprints (from [`fingerprint`] or a [`Fingerprinter`]).
+pub fn compare_prints(a: BTreeMap<String, LevelPrint>, b: BTreeMap<String, LevelPrint>) -> ModelComparison {
     let levels: BTreeMap<String, [LevelPrint; 2]> =
         a.iter().filter_map(|(k, m)| b.get(k).map(|r| (k.clone(), [m.clone(), r.clone()]))).collect();
     let mut fits = BTreeMap::new();

@@ -140,6 +140,10 @@ enum Command {
         /// Bootstrap resamples (0: no intervals).
         #[arg(long, default_value_t = 1000)]
         bootstrap: usize,
+        /// Leave out unreadable rows of the --humans file too (each reported on stderr, with a
+        /// count); unreadable rows of model files are always left out and reported.
+        #[arg(long)]
+        skip_bad: bool,
     },
     /// Run the model once on a level and print each event as one JSON line.
     Agent {
@@ -184,6 +188,9 @@ enum Command {
         shards: Vec<PathBuf>,
         #[arg(long, value_name = "CSV")]
         out: PathBuf,
+        /// Leave out unreadable rows (each reported on stderr, with a count) instead of stopping.
+        #[arg(long)]
+        skip_bad: bool,
     },
     /// Host a study: serve the pages and store every participant's results in SQLite.
     ///
@@ -379,16 +386,7 @@ fn run(cli: &Cli) -> Result<(), String> {
             out!("{doc}");
         }
         Command::Replay { placements, json, disagreements, skip_bad } => {
-            let rows = data::read_placements(&placements.display().to_string(), &read(placements)?)
-                .map_err(|e| e.to_string())?;
-            let bad = if *skip_bad { vtools::replay::BadRows::Skip } else { vtools::replay::BadRows::Fail };
-            let rep = vtools::replay::replay(&rows, &cfg, bad).map_err(|e| format!("{}: {e}", placements.display()))?;
-            for e in &rep.skipped {
-                eprintln!("{}: skipped {e}", placements.display());
-            }
-            if !rep.skipped.is_empty() {
-                eprintln!("{}: {} row(s) skipped (--skip-bad)", placements.display(), rep.skipped.len());
-            }
+            let (rep, unreadable) = replay_cmd(placements, disagreements.as_deref(), *skip_bad, &cfg)?;
             out!(
                 "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
                 "level",
@@ -414,24 +412,6 @@ fn run(cli: &Cli) -> Result<(), String> {
                 line(k, a)?;
             }
             line("ALL", &rep.overall)?;
-            if let Some(path) = disagreements {
-                let mut s = String::from("line,ID,Trial,AttemptNum,Tool,PosX,PosY,SuccessPlace,Robust,Ours,Time\n");
-                for d in &rep.disagreements {
-                    let r = &d.row;
-                    let ours = match &d.ours.status {
-                        simulate::Status::Solved => "True".to_string(),
-                        simulate::Status::NotSolved => "False".to_string(),
-                        simulate::Status::Invalid { .. } => "Invalid".to_string(),
-                    };
-                    let robust = r.robust.map(|b| if b { "True" } else { "False" }).unwrap_or("");
-                    let sp = if r.success_place { "True" } else { "False" };
-                    s.push_str(&format!(
-                        "{},{},{},{},{},{},{},{},{},{},{}\n",
-                        r.line, r.id, r.trial, r.attempt, r.tool, r.x, r.y, sp, robust, ours, d.ours.time_s
-                    ));
-                }
-                write(path, &s)?;
-            }
             if *json {
                 let levels: BTreeMap<_, _> = rep
                     .levels
@@ -449,7 +429,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                     serde_json::json!({
                         "total": o.total, "agree": o.agree, "rate": o.rate(), "success_rate": o.success_rate(),
                         "fail_rate": o.fail_rate(), "robust_rate": o.robust_rate(), "levels": levels,
-                        "skipped": rep.skipped.len(),
+                        "skipped": rep.skipped_count as u64 + unreadable, "unreadable": unreadable,
                     })
                 );
             }
@@ -523,13 +503,13 @@ fn run(cli: &Cli) -> Result<(), String> {
                 out!("{}", serde_json::json!({ "step": step, "levels": all, "guessing": fit }));
             }
         }
-        Command::Compare { model, humans, reference, plot, json, seed, bootstrap } => {
+        Command::Compare { model, humans, reference, plot, json, seed, bootstrap, skip_bad } => {
             if humans.is_none() && reference.is_none() {
                 return Err("compare: give --humans CSV (human data), --reference CSV (another model's runs) or both"
                     .to_string());
             }
             if let Some(h) = humans {
-                compare_cmd(model, h, plot.as_deref(), *json, *seed, *bootstrap)?;
+                compare_cmd(model, h, plot.as_deref(), *json, *seed, *bootstrap, *skip_bad)?;
             }
             if let Some(r) = reference {
                 compare_models_cmd(model, r, plot.as_deref(), *json)?;
@@ -551,11 +531,7 @@ fn run(cli: &Cli) -> Result<(), String> {
         Command::Eval { model, levels, runs, seed, out, shard, config, origins } => {
             eval_cmd(model, levels, *runs, *seed, out, shard.as_deref(), config, *origins, cfg)?;
         }
-        Command::Merge { shards, out } => {
-            let files =
-                shards.iter().map(|p| Ok((p.display().to_string(), read(p)?))).collect::<Result<Vec<_>, String>>()?;
-            write(out, &vtools::agent::eval::merge(&files).map_err(|e| e.to_string())?)?;
-        }
+        Command::Merge { shards, out, skip_bad } => merge_cmd(shards, out, *skip_bad)?,
         Command::Serve { dir, db, addr, config, max_body_kib, token } => {
             let opts = vtools::server::Options {
                 dir: dir.clone(),
@@ -665,23 +641,170 @@ fn eval_cmd(
     Ok(())
 }
 
+/// Rows replayed per parallel batch (the reader streams; memory holds one batch).
+const REPLAY_CHUNK: usize = 4096;
+
+/// `vtools replay`: reads the placements a batch at a time, replays each batch and writes the
+/// disagreements as they come. Returns the report and how many unreadable rows were skipped.
+fn replay_cmd(
+    placements: &Path,
+    disagreements: Option<&Path>,
+    skip_bad: bool,
+    cfg: &PhysicsConfig,
+) -> Result<(vtools::replay::ReplayReport, u64), String> {
+    use std::io::Write;
+    use vtools::replay::{BadRows, Replayer};
+    let name = placements.display().to_string();
+    let mut rd = data::PlacementReader::open(placements).map_err(|e| e.to_string())?.skip_bad(skip_bad);
+    let mut replayer = Replayer::new(cfg, if skip_bad { BadRows::Skip } else { BadRows::Fail });
+    let cannot = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
+    let mut out = match disagreements {
+        Some(p) => {
+            let mut w = std::io::BufWriter::new(std::fs::File::create(p).map_err(|e| cannot(p, e))?);
+            w.write_all(b"line,ID,Trial,AttemptNum,Tool,PosX,PosY,SuccessPlace,Robust,Ours,Time\n")
+                .map_err(|e| cannot(p, e))?;
+            Some((p, w))
+        }
+        None => None,
+    };
+    let mut failed: Option<String> = None;
+    let mut chunk = Vec::with_capacity(REPLAY_CHUNK);
+    loop {
+        chunk.clear();
+        for r in rd.by_ref().take(REPLAY_CHUNK) {
+            chunk.push(r.map_err(|e| e.to_string())?);
+        }
+        if chunk.is_empty() {
+            break;
+        }
+        replayer
+            .push(&chunk, &mut |d| {
+                let Some((p, w)) = out.as_mut() else { return };
+                let r = &d.row;
+                let ours = match &d.ours.status {
+                    simulate::Status::Solved => "True",
+                    simulate::Status::NotSolved => "False",
+                    simulate::Status::Invalid { .. } => "Invalid",
+                };
+                let robust = r.robust.map(|b| if b { "True" } else { "False" }).unwrap_or("");
+                let sp = if r.success_place { "True" } else { "False" };
+                let line = format!(
+                    "{},{},{},{},{},{},{},{},{},{},{}\n",
+                    r.line, r.id, r.trial, r.attempt, r.tool, r.x, r.y, sp, robust, ours, d.ours.time_s
+                );
+                if let Err(e) = w.write_all(line.as_bytes()) {
+                    failed.get_or_insert(cannot(p, e));
+                }
+            })
+            .map_err(|e| format!("{name}: {e}"))?;
+        if let Some(e) = failed.take() {
+            return Err(e);
+        }
+    }
+    if let Some((p, mut w)) = out {
+        w.flush().map_err(|e| cannot(p, e))?;
+    }
+    let rep = replayer.finish();
+    rd.skipped().report("replay", &name);
+    for e in &rep.skipped {
+        eprintln!("{name}: skipped {e}");
+    }
+    if rep.skipped_count > rep.skipped.len() {
+        eprintln!("{name}: ... and {} more", rep.skipped_count - rep.skipped.len());
+    }
+    let unreadable = rd.skipped().count;
+    let total = rep.skipped_count as u64 + unreadable;
+    if total > 0 {
+        eprintln!("{name}: {total} row(s) skipped (--skip-bad)");
+    }
+    Ok((rep, unreadable))
+}
+
+/// `vtools merge`: streams the shards (each in the order `vtools eval` writes) into OUT through
+/// a temporary file renamed at the end; a shard out of that order is sorted in memory instead.
+fn merge_cmd(shards: &[PathBuf], out: &Path, skip_bad: bool) -> Result<(), String> {
+    use std::io::Write;
+    use vtools::data::{merge_key, merge_model_files, MergeError, MergeInput, ModelReader};
+    let key = |id: &str| catalog::ENTRIES.iter().position(|e| e.id == id).unwrap_or(usize::MAX);
+    let partial = out.with_file_name(format!(".{}.partial", out.file_name().unwrap_or_default().to_string_lossy()));
+    let cannot = |e: std::io::Error| format!("cannot write {}: {e}", partial.display());
+    let open = |p: &PathBuf| ModelReader::open(p).map(|r| r.skip_bad(skip_bad)).map_err(|e| e.to_string());
+    let run = |inputs: Vec<MergeInput<'_>>| -> Result<u64, MergeError> {
+        let mut w = std::io::BufWriter::new(
+            std::fs::File::create(&partial).map_err(|e| MergeError::Write(cannot(e)))?,
+        );
+        let n = merge_model_files(inputs, &mut w, &key)?;
+        w.flush().map_err(|e| MergeError::Write(cannot(e)))?;
+        Ok(n)
+    };
+    let mut readers = shards.iter().map(open).collect::<Result<Vec<_>, String>>()?;
+    let inputs: Vec<MergeInput<'_>> =
+        readers.iter_mut().map(|r| (r.file().to_string(), Box::new(&mut *r) as Box<dyn Iterator<Item = _>>)).collect();
+    let result = match run(inputs) {
+        Err(MergeError::Unsorted { file, line }) => {
+            eprintln!("merge: {file}: line {line}: rows not in the order `vtools eval` writes; sorting in memory");
+            readers = shards.iter().map(open).collect::<Result<Vec<_>, String>>()?;
+            let mut sorted = Vec::new();
+            for rd in readers.iter_mut() {
+                let mut rows = rd.by_ref().collect::<Result<Vec<_>, _>>().map_err(|e| e.to_string())?;
+                rows.sort_by_cached_key(|r| merge_key(&key, r));
+                sorted.push((rd.file().to_string(), rows));
+            }
+            run(sorted
+                .into_iter()
+                .map(|(n, rows)| (n, Box::new(rows.into_iter().map(Ok)) as Box<dyn Iterator<Item = _>>))
+                .collect())
+        }
+        r => r,
+    };
+    match result {
+        Ok(n) => {
+            std::fs::rename(&partial, out).map_err(|e| format!("cannot write {}: {e}", out.display()))?;
+            for rd in &readers {
+                rd.skipped().report("merge", rd.file());
+            }
+            eprintln!("merge: {n} rows from {} file(s) into {}", shards.len(), out.display());
+            Ok(())
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&partial);
+            Err(e.to_string())
+        }
+    }
+}
+
 fn ci(c: Option<[f64; 2]>) -> String {
     c.map(|[a, b]| format!("[{a:.3}, {b:.3}]")).unwrap_or_default()
 }
 
-/// Reads a run file, reporting its unreadable lines (skipped) on stderr.
-fn read_runs(path: &Path) -> Result<Vec<data::ModelRow>, String> {
+/// The fingerprint of a run file, read a record at a time (unreadable lines are skipped and
+/// reported on stderr); a file whose runs' rows are not together is read whole instead.
+fn read_prints(path: &Path) -> Result<BTreeMap<String, vtools::fingerprint::LevelPrint>, String> {
+    use vtools::fingerprint::{self, FingerprintError, Fingerprinter};
     let name = path.display().to_string();
-    let (rows, skipped) = data::read_model_rows(&name, &read(path)?, true).map_err(|e| e.to_string())?;
-    if !skipped.is_empty() {
-        eprintln!("compare: skipped {} unreadable line(s) of {name}", skipped.len());
+    let mut rd = data::ModelReader::open(path).map_err(|e| e.to_string())?.skip_bad(true);
+    let mut fp = Fingerprinter::new(&name);
+    for r in &mut rd {
+        match fp.add(&r.map_err(|e| e.to_string())?) {
+            Ok(()) => {}
+            Err(e @ FingerprintError::RunSplit { .. }) => {
+                eprintln!("compare: {e}; reading {name} whole");
+                let (rows, skipped) = data::read_model_rows(&name, &read(path)?, true).map_err(|e| e.to_string())?;
+                if !skipped.is_empty() {
+                    eprintln!("compare: skipped {} unreadable line(s) of {name}", skipped.len());
+                }
+                return Ok(fingerprint::fingerprint(&rows));
+            }
+            Err(e) => return Err(e.to_string()),
+        }
     }
-    Ok(rows)
+    rd.skipped().report("compare", &name);
+    Ok(fp.finish())
 }
 
 fn compare_models_cmd(model: &Path, reference: &Path, plot: Option<&Path>, json: bool) -> Result<(), String> {
     use vtools::fingerprint;
-    let cmp = fingerprint::compare_models(&read_runs(model)?, &read_runs(reference)?);
+    let cmp = fingerprint::compare_prints(read_prints(model)?, read_prints(reference)?);
     if cmp.levels.is_empty() {
         return Err(format!("no level is in both {} and {}", model.display(), reference.display()));
     }
@@ -748,18 +871,19 @@ fn compare_cmd(
     json: bool,
     seed: u64,
     bootstrap: usize,
+    skip_bad: bool,
 ) -> Result<(), String> {
     use vtools::compare;
     let (m, h) = (model.display().to_string(), humans.display().to_string());
     let opts = compare::Options { bootstrap, seed };
-    let (cmp, skipped) =
-        compare::compare_csv(&h, &read(humans)?, &m, &read(model)?, &opts).map_err(|e| e.to_string())?;
-    if !skipped.is_empty() {
-        eprintln!("compare: skipped {} unreadable line(s) of {m}", skipped.len());
-        for e in &skipped {
-            eprintln!("  {e}");
-        }
-    }
+    let (hr, mr) = (
+        data::PlacementReader::open(humans).map_err(|e| e.to_string())?,
+        data::ModelReader::open(model).map_err(|e| e.to_string())?,
+    );
+    let (cmp, h_skipped, m_skipped) =
+        compare::compare_readers(hr, mr, skip_bad, &opts).map_err(|e| e.to_string())?;
+    h_skipped.report("compare", &h);
+    m_skipped.report("compare", &m);
     if !cmp.inconsistent_runs.is_empty() {
         eprintln!(
             "compare: {} run(s) of {m} disagree on TotalAttempts across rows; used each run's first row",

@@ -74,9 +74,12 @@ pub struct ReplayReport {
     pub levels: BTreeMap<String, Agreement>,
     pub disagreements: Vec<Disagreement>,
     pub has_robust: bool,
-    /// Rows left out under [`BadRows::Skip`], each with why.
+    /// Rows left out under [`BadRows::Skip`], each with why (the first [`SKIPPED_KEPT`]).
     #[serde(skip)]
     pub skipped: Vec<ReplayError>,
+    /// How many rows were left out under [`BadRows::Skip`].
+    #[serde(skip)]
+    pub skipped_count: usize,
 }
 
 /// A row that names something the project does not have, with its line.
@@ -99,66 +102,100 @@ pub enum BadRows {
     Skip,
 }
 
-/// The level (and its placement checker) of every row, checking each row's level and tool.
-/// Returns the rows to replay and the ones left out.
-fn resolve<'a>(
-    rows: &'a [PlacementRow],
-    bad: BadRows,
-) -> Result<(BTreeMap<&'a str, (Level, PlacementChecker)>, Vec<&'a PlacementRow>, Vec<ReplayError>), ReplayError> {
-    let mut levels: BTreeMap<&str, Option<(Level, PlacementChecker)>> = BTreeMap::new();
-    let mut keep = Vec::with_capacity(rows.len());
-    let mut skipped = Vec::new();
-    for r in rows {
-        let entry = levels.entry(r.trial.as_str()).or_insert_with(|| None);
-        let problem = if entry.is_none() {
-            match catalog::load(&r.trial) {
-                Ok(level) => {
-                    let checker = PlacementChecker::new(&level);
-                    *entry = Some((level, checker));
-                    None
-                }
-                Err(source) => Some(ReplayError::UnknownLevel { line: r.line, source }),
-            }
-        } else {
-            None
-        };
-        let problem = problem.or_else(|| {
-            let (level, _) = entry.as_ref()?;
-            (!level.tools.iter().any(|t| t.name == r.tool)).then(|| ReplayError::UnknownTool {
-                line: r.line,
-                level: r.trial.clone(),
-                tool: r.tool.clone(),
-                available: level.tools.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "),
-            })
+/// The levels (and placement checkers) met so far, or why the catalog has no such level.
+type Levels = BTreeMap<String, Result<(Level, PlacementChecker), catalog::CatalogError>>;
+
+/// Why a row cannot be replayed, if it cannot: its level is unknown or lacks its tool.
+fn check(levels: &mut Levels, r: &PlacementRow) -> Option<ReplayError> {
+    if !levels.contains_key(&r.trial) {
+        let entry = catalog::load(&r.trial).map(|level| {
+            let checker = PlacementChecker::new(&level);
+            (level, checker)
         });
-        match (problem, bad) {
-            (None, _) => keep.push(r),
-            (Some(e), BadRows::Fail) => return Err(e),
-            (Some(e), BadRows::Skip) => skipped.push(e),
+        // Unknown ids are remembered up to a bound, so a file of garbage names cannot grow it.
+        if entry.is_ok() || levels.len() < 1000 {
+            levels.insert(r.trial.clone(), entry);
+        } else if let Err(source) = entry {
+            return Some(ReplayError::UnknownLevel { line: r.line, source });
         }
     }
-    let levels = levels.into_iter().filter_map(|(k, v)| Some((k, v?))).collect();
-    Ok((levels, keep, skipped))
+    match &levels[&r.trial] {
+        Err(source) => Some(ReplayError::UnknownLevel { line: r.line, source: source.clone() }),
+        Ok((level, _)) => (!level.tools.iter().any(|t| t.name == r.tool)).then(|| ReplayError::UnknownTool {
+            line: r.line,
+            level: r.trial.clone(),
+            tool: r.tool.clone(),
+            available: level.tools.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", "),
+        }),
+    }
 }
 
-/// Replays every row (in parallel natively). A placement our check refuses counts as a
-/// failure, as in the original re-run; a row whose level or tool is unknown is an error, or
-/// is left out and reported with `BadRows::Skip`.
-pub fn replay(rows: &[PlacementRow], cfg: &PhysicsConfig, bad: BadRows) -> Result<ReplayReport, ReplayError> {
-    let (levels, rows, skipped) = resolve(rows, bad)?;
-    let outcomes = crate::par::map(&rows, |r: &&PlacementRow| {
-        let (level, checker) = &levels[r.trial.as_str()];
-        simulate_checked(checker, level, Some(&Action::new(r.tool.clone(), r.x, r.y)), cfg, None)
-    });
-    let mut report =
-        ReplayReport { has_robust: rows.iter().any(|r| r.robust.is_some()), skipped, ..Default::default() };
-    for (&r, o) in rows.iter().zip(outcomes) {
-        let ours = o.status.is_solved();
-        report.overall.add(r.success_place, ours, r.robust);
-        report.levels.entry(r.trial.clone()).or_default().add(r.success_place, ours, r.robust);
-        if ours != r.success_place {
-            report.disagreements.push(Disagreement { row: r.clone(), ours: o });
-        }
+/// Rows left out under [`BadRows::Skip`]: at most this many reasons are kept (all are counted).
+pub const SKIPPED_KEPT: usize = 20;
+
+/// Replays rows chunk by chunk and aggregates as it goes, so a caller reading a file a chunk at
+/// a time needs memory for one chunk, the levels met and the disagreements it keeps.
+pub struct Replayer<'a> {
+    cfg: &'a PhysicsConfig,
+    bad: BadRows,
+    levels: Levels,
+    report: ReplayReport,
+}
+
+impl<'a> Replayer<'a> {
+    pub fn new(cfg: &'a PhysicsConfig, bad: BadRows) -> Self {
+        Replayer { cfg, bad, levels: BTreeMap::new(), report: ReplayReport::default() }
     }
+
+    /// Replays `rows` (in parallel natively) and adds them to the report; each disagreement
+    /// goes to `disagree` (which may keep it or write it out). A placement our check refuses
+    /// counts as a failure, as in the original re-run; a row whose level or tool is unknown is
+    /// an error, or is left out and counted with `BadRows::Skip`.
+    pub fn push(&mut self, rows: &[PlacementRow], disagree: &mut dyn FnMut(Disagreement)) -> Result<(), ReplayError> {
+        let mut keep = Vec::with_capacity(rows.len());
+        for r in rows {
+            match (check(&mut self.levels, r), self.bad) {
+                (None, _) => keep.push(r),
+                (Some(e), BadRows::Fail) => return Err(e),
+                (Some(e), BadRows::Skip) => {
+                    self.report.skipped_count += 1;
+                    if self.report.skipped.len() < SKIPPED_KEPT {
+                        self.report.skipped.push(e);
+                    }
+                }
+            }
+        }
+        let levels = &self.levels;
+        let cfg = self.cfg;
+        let outcomes = crate::par::map(&keep, |r: &&PlacementRow| {
+            let (level, checker) = levels[&r.trial].as_ref().ok().expect("checked above");
+            simulate_checked(checker, level, Some(&Action::new(r.tool.clone(), r.x, r.y)), cfg, None)
+        });
+        let report = &mut self.report;
+        for (&r, o) in keep.iter().zip(outcomes) {
+            let ours = o.status.is_solved();
+            report.has_robust |= r.robust.is_some();
+            report.overall.add(r.success_place, ours, r.robust);
+            report.levels.entry(r.trial.clone()).or_default().add(r.success_place, ours, r.robust);
+            if ours != r.success_place {
+                disagree(Disagreement { row: r.clone(), ours: o });
+            }
+        }
+        Ok(())
+    }
+
+    pub fn finish(self) -> ReplayReport {
+        self.report
+    }
+}
+
+/// Replays every row (in parallel natively); see [`Replayer::push`]. The report keeps every
+/// disagreement.
+pub fn replay(rows: &[PlacementRow], cfg: &PhysicsConfig, bad: BadRows) -> Result<ReplayReport, ReplayError> {
+    let mut r = Replayer::new(cfg, bad);
+    let mut dis = Vec::new();
+    r.push(rows, &mut |d| dis.push(d))?;
+    let mut report = r.finish();
+    report.disagreements = dis;
     Ok(report)
 }
