@@ -80,9 +80,9 @@ fn parse_bool(s: &str) -> Option<bool> {
 /// Integers may be written "3" or "3.0" (one published file does the latter).
 fn parse_int(s: &str) -> Option<i64> {
     let t = s.trim();
-    t.parse::<i64>().ok().or_else(|| {
-        t.parse::<f64>().ok().filter(|f| f.fract() == 0.0 && f.abs() < 9.0e15).map(|f| f as i64)
-    })
+    t.parse::<i64>()
+        .ok()
+        .or_else(|| t.parse::<f64>().ok().filter(|f| f.fract() == 0.0 && f.abs() < 9.0e15).map(|f| f as i64))
 }
 
 /// Rows left out by a reader in [`Reader::skip_bad`] mode: how many, and the first
@@ -411,8 +411,11 @@ impl<S: Schema> Reader<std::fs::File, S> {
     /// Opens a file (read through the csv crate's buffer, never whole).
     pub fn open(path: &Path) -> Result<Self, DataError> {
         let name = path.display().to_string();
-        let f = std::fs::File::open(path)
-            .map_err(|e| DataError { file: name.clone(), line: 0, message: format!("cannot read: {e}") })?;
+        let f = std::fs::File::open(path).map_err(|e| DataError {
+            file: name.clone(),
+            line: 0,
+            message: format!("cannot read: {e}"),
+        })?;
         Self::new(&name, f)
     }
 }

@@ -41,10 +41,13 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// List the built-in levels with their group, matched pair and tools.
+    /// List the built-in levels with their group, matched pair and tools; with FILEs, check
+    /// those level files (the authors' schema) and list them instead.
     Levels {
         #[arg(long)]
         json: bool,
+        /// Level files to check and list (group "file").
+        files: Vec<String>,
     },
     /// Place one tool and print the outcome as JSON.
     ///
@@ -320,28 +323,35 @@ fn main() -> ExitCode {
 fn run(cli: &Cli) -> Result<(), String> {
     let cfg = physics(cli)?;
     match &cli.command {
-        Command::Levels { json } => {
-            let mut rows = Vec::new();
-            for e in catalog::ENTRIES {
-                let level = catalog::load(e.id).map_err(|err| err.to_string())?;
-                let tools: Vec<_> = level.tools.iter().map(|t| (t.name.clone(), t.describe())).collect();
-                rows.push((e, tools));
+        Command::Levels { json, files } => {
+            // (id, group, pair, tools)
+            let mut rows: Vec<(String, String, Option<&str>, Vec<(String, String)>)> = Vec::new();
+            let describe = |level: &vtools::Level| level.tools.iter().map(|t| (t.name.clone(), t.describe())).collect();
+            if files.is_empty() {
+                for e in catalog::ENTRIES {
+                    let level = catalog::load(e.id).map_err(|err| err.to_string())?;
+                    rows.push((e.id.to_string(), e.group.as_str().to_string(), e.pair, describe(&level)));
+                }
+            }
+            for f in files {
+                let level = vtools::Level::from_json(f, &read(Path::new(f))?).map_err(|e| e.to_string())?;
+                rows.push((level.id.clone(), "file".to_string(), None, describe(&level)));
             }
             if *json {
                 let docs: Vec<_> = rows
                     .iter()
-                    .map(|(e, tools)| {
+                    .map(|(id, group, pair, tools)| {
                         let tools: Vec<_> =
                             tools.iter().map(|(n, d)| serde_json::json!({"name": n, "shape": d})).collect();
-                        serde_json::json!({"id": e.id, "group": e.group, "pair": e.pair, "tools": tools})
+                        serde_json::json!({"id": id, "group": group, "pair": pair, "tools": tools})
                     })
                     .collect();
                 out!("{}", serde_json::Value::Array(docs));
             } else {
                 out!("{:<14} {:<11} {:<11} tools", "level", "group", "pair");
-                for (e, tools) in &rows {
+                for (id, group, pair, tools) in &rows {
                     let tools: Vec<_> = tools.iter().map(|(n, d)| format!("{n}: {d}")).collect();
-                    out!("{:<14} {:<11} {:<11} {}", e.id, e.group.as_str(), e.pair.unwrap_or("-"), tools.join(", "));
+                    out!("{:<14} {:<11} {:<11} {}", id, group, pair.unwrap_or("-"), tools.join(", "));
                 }
             }
         }
@@ -730,9 +740,7 @@ fn merge_cmd(shards: &[PathBuf], out: &Path, skip_bad: bool) -> Result<(), Strin
     let cannot = |e: std::io::Error| format!("cannot write {}: {e}", partial.display());
     let open = |p: &PathBuf| ModelReader::open(p).map(|r| r.skip_bad(skip_bad)).map_err(|e| e.to_string());
     let run = |inputs: Vec<MergeInput<'_>>| -> Result<u64, MergeError> {
-        let mut w = std::io::BufWriter::new(
-            std::fs::File::create(&partial).map_err(|e| MergeError::Write(cannot(e)))?,
-        );
+        let mut w = std::io::BufWriter::new(std::fs::File::create(&partial).map_err(|e| MergeError::Write(cannot(e)))?);
         let n = merge_model_files(inputs, &mut w, &key)?;
         w.flush().map_err(|e| MergeError::Write(cannot(e)))?;
         Ok(n)
@@ -880,8 +888,7 @@ fn compare_cmd(
         data::PlacementReader::open(humans).map_err(|e| e.to_string())?,
         data::ModelReader::open(model).map_err(|e| e.to_string())?,
     );
-    let (cmp, h_skipped, m_skipped) =
-        compare::compare_readers(hr, mr, skip_bad, &opts).map_err(|e| e.to_string())?;
+    let (cmp, h_skipped, m_skipped) = compare::compare_readers(hr, mr, skip_bad, &opts).map_err(|e| e.to_string())?;
     h_skipped.report("compare", &h);
     m_skipped.report("compare", &m);
     if !cmp.inconsistent_runs.is_empty() {

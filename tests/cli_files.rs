@@ -76,3 +76,24 @@ fn eval_on_files_and_ids_writes_catalog_levels_then_files() {
     let (ok, _, err) = vtools(&["grid", "/nonexistent/level.json"]);
     assert!(!ok && err.contains("/nonexistent/level.json"), "{err}");
 }
+
+#[test]
+fn levels_checks_and_lists_files() {
+    let dir = scratch("levels");
+    let file = basic_copy(&dir, "MyBasic");
+    let (ok, out, err) = vtools(&["levels", "--json", &file]);
+    assert!(ok, "{err}");
+    let doc: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(doc.as_array().unwrap().len(), 1);
+    assert_eq!(doc[0]["id"], "MyBasic");
+    assert_eq!(doc[0]["group"], "file");
+    let (_, all, _) = vtools(&["levels", "--json"]);
+    let all: serde_json::Value = serde_json::from_str(&all).unwrap();
+    let basic = all.as_array().unwrap().iter().find(|l| l["id"] == "Basic").unwrap();
+    assert_eq!(doc[0]["tools"], basic["tools"]);
+    // A broken file is refused with the parser's message naming the file.
+    let bad = dir.join("Broken.json");
+    std::fs::write(&bad, r#"{"world": {}}"#).unwrap();
+    let (ok, _, err) = vtools(&["levels", bad.to_str().unwrap()]);
+    assert!(!ok && err.contains("Broken.json"), "{err}");
+}

@@ -362,7 +362,10 @@ fn cli_replay_reads_every_variant_and_names_bad_lines() {
     // With --skip-bad it is left out and counted, with the other kinds of skipped rows.
     let (ok, got, err) = replay_json(&bad, &["--skip-bad"]);
     assert!(ok, "{err}");
-    assert_eq!((got["total"].as_u64(), got["skipped"].as_u64(), got["unreadable"].as_u64()), (Some(119), Some(1), Some(1)));
+    assert_eq!(
+        (got["total"].as_u64(), got["skipped"].as_u64(), got["unreadable"].as_u64()),
+        (Some(119), Some(1), Some(1))
+    );
     assert!(err.contains("skipped") && err.contains("line 57: PosX") && err.contains("1 row(s) skipped"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -578,7 +581,8 @@ fn mutations_of_the_published_files_give_rows_or_an_error_at_or_after_the_mutate
                     break;
                 }
             }
-            let ok = if which == 0 { humans_rows("humans.csv", &b).is_ok() } else { model_rows("ssup.csv", &b).is_ok() };
+            let ok =
+                if which == 0 { humans_rows("humans.csv", &b).is_ok() } else { model_rows("ssup.csv", &b).is_ok() };
             let mut c = counts.get();
             c[ok as usize] += 1;
             counts.set(c);
@@ -619,9 +623,8 @@ fn generated_lines_give_rows_or_an_error_naming_a_line() {
             "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\n"
         }
     };
-    let strategy = any::<bool>().prop_flat_map(move |h| {
-        (Just(h), prop::collection::vec(line(h), 0..30), any::<bool>(), any::<bool>())
-    });
+    let strategy = any::<bool>()
+        .prop_flat_map(move |h| (Just(h), prop::collection::vec(line(h), 0..30), any::<bool>(), any::<bool>()));
     let r = runner(300).run(&strategy, |(h, lines, crlf, bom)| {
         let mut b = Vec::new();
         if bom {
@@ -717,7 +720,9 @@ fn large_files_stream_in_bounded_memory() {
     let (bh, bm) = (dir.join("humans.csv"), dir.join("model.csv"));
     write_big(&bh, &hh, bytes, 1, |i| hb[i as usize % hb.len()].clone());
     write_big(&bm, &mh, bytes, 1, |i| mb_rows[i as usize % mb_rows.len()].clone());
-    let args = |h: &Path, m: &Path| ["compare", "--bootstrap", "0", "--humans", &s(h), "--model", &s(m)].map(String::from).to_vec();
+    let args = |h: &Path, m: &Path| {
+        ["compare", "--bootstrap", "0", "--humans", &s(h), "--model", &s(m)].map(String::from).to_vec()
+    };
     let (out, _) = check("compare --humans", args(&hp, &mp), args(&bh, &bm), &bh);
     assert!(out.contains("20 levels"), "{out}");
     std::fs::remove_file(&bh).unwrap();
