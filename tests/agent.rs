@@ -729,3 +729,45 @@ fn reward_norms_divide_by_their_own_distance() {
         assert_eq!(reward_with(&solved, Some(100.0), clamp, norm), 1.0);
     }
 }
+
+#[test]
+fn policy_init_moves_each_gaussian_to_its_initial_samples() {
+    use vtools::agent::PolicyInit;
+    for init in [PolicyInit::BestSample, PolicyInit::SampleMean] {
+        let cfg = AgentConfig { n_init_per_tool: 3, policy_init: init, ..small() };
+        let level = catalog::load("Catapult").unwrap();
+        let tools = level.tools.len();
+        let mut a = Agent::new(level, Model::Ssup, cfg.clone(), 5).unwrap();
+        let mut samples: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); tools];
+        let names: Vec<String> = a.level().tool_names();
+        for _ in 0..3 * tools {
+            match a.step() {
+                AgentEvent::PriorSample { tool, x, y, reward, .. } => {
+                    samples[names.iter().position(|n| *n == tool).unwrap()].push((x, y, reward))
+                }
+                e => panic!("expected an initial sample, got {e:?}"),
+            }
+        }
+        let state = a.policy_state();
+        for (k, s) in samples.iter().enumerate() {
+            let want = match init {
+                // The first of equals, as the memory's best.
+                PolicyInit::BestSample => {
+                    let b = s.iter().fold(s[0], |b, c| if c.2 > b.2 { *c } else { b });
+                    [b.0, b.1]
+                }
+                _ => [s.iter().map(|c| c.0).sum::<f64>() / 3.0, s.iter().map(|c| c.1).sum::<f64>() / 3.0],
+            };
+            assert_eq!(state.tools[k].mean, want, "{init:?}, tool {k}");
+            assert_eq!(state.tools[k].sd, [cfg.policy_sd; 2]);
+        }
+    }
+    // The default leaves the policy where it starts (up to the initial samples' small steps).
+    let mut a = Agent::new(catalog::load("Catapult").unwrap(), Model::Ssup, small(), 5).unwrap();
+    for _ in 0..3 {
+        a.step();
+    }
+    for t in a.policy_state().tools {
+        assert!((t.mean[0] - 300.0).abs() < 5.0 && (t.mean[1] - 300.0).abs() < 5.0, "{t:?}");
+    }
+}

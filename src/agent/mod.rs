@@ -143,6 +143,8 @@ pub struct AgentConfig {
     pub max_resample: usize,
     /// Policy start: every tool's mean (px) and sd (px), uniform tool weights.
     pub policy_mean: [f64; 2],
+    /// Where each tool's Gaussian goes once the initial samples are scored (see [`PolicyInit`]).
+    pub policy_init: PolicyInit,
     pub policy_sd: f64,
     /// Bounds kept on the policy's sds (px).
     pub policy_sd_min: f64,
@@ -288,6 +290,7 @@ impl Default for AgentConfig {
             prior_clearance: 3.0,
             max_resample: 1000,
             policy_mean: [300.0, 300.0],
+            policy_init: PolicyInit::Fixed,
             policy_sd: 50.0,
             policy_sd_min: 5.0,
             policy_sd_max: 300.0,
@@ -371,6 +374,20 @@ impl AgentConfig {
         }
         self.imagination.validate()
     }
+}
+
+/// Where the policy's Gaussians start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyInit {
+    /// At `policy_mean`, moved only by the REINFORCE steps on the initial samples.
+    #[default]
+    Fixed,
+    /// Once the initial samples are scored, each tool's mean moves to its best-scored sample
+    /// (the first of equals), sd `policy_sd`: the policy searches where the prior found most.
+    BestSample,
+    /// Each tool's mean moves to the mean of its initial samples, sd `policy_sd`.
+    SampleMean,
 }
 
 /// What a proposal that clears the threshold leads to.
@@ -872,7 +889,33 @@ impl Agent {
         let (reward, paths) = self.score(k, x, y);
         self.learn(k, x, y, reward, false);
         self.remember(Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, Origin::Initial));
+        if self.init_done == self.cfg.n_init_per_tool * self.level.tools.len() {
+            self.place_policy();
+        }
         AgentEvent::PriorSample { tool: self.tool_name(k), x, y, reward, sims: self.sims, paths }
+    }
+
+    /// Moves each tool's Gaussian as `policy_init` says, from the initial samples in memory.
+    fn place_policy(&mut self) {
+        for k in 0..self.level.tools.len() {
+            let mine = self.candidates.iter().filter(|c| c.tool == k && c.origin == Origin::Initial);
+            let at = match self.cfg.policy_init {
+                PolicyInit::Fixed => return,
+                PolicyInit::BestSample => mine
+                    .fold(None, |b: Option<&Candidate>, c| match b {
+                        Some(b) if b.reward >= c.reward => Some(b),
+                        _ => Some(c),
+                    })
+                    .map(|c| [c.x, c.y]),
+                PolicyInit::SampleMean => {
+                    let (n, sx, sy) = mine.fold((0.0, 0.0, 0.0), |(n, sx, sy), c| (n + 1.0, sx + c.x, sy + c.y));
+                    (n > 0.0).then(|| [sx / n, sy / n])
+                }
+            };
+            if let Some(m) = at {
+                self.policy.set_gaussian(k, m, self.cfg.policy_sd);
+            }
+        }
     }
 
     fn proposal(&mut self) -> AgentEvent {

@@ -18,9 +18,11 @@ pub enum Model {
     /// learning comes from real outcomes (the other tools at a failed spot enter memory at
     /// the observed reward).
     NoSim,
-    /// Prior and simulation, but nothing is learnt or remembered: each placement is the first
-    /// prior proposal whose imagined reward clears the threshold, or the best of a batch of
-    /// `max_proposals`.
+    /// Nothing is learnt or remembered, so nothing imagined changes what the model does: each
+    /// placement is a fresh draw from the prior (a uniform tool). The authors' no-update runs
+    /// behave so: their chance of solving is the same at every attempt (Falling_A .29, .39,
+    /// .33, .35 at attempts 1-4; Bridge .21, .18, .18, .22), where a model that acted on what it
+    /// imagined would solve most often at its first attempt (see the README's table).
     NoUpdate,
     /// Uniformly random valid placements, nothing learnt.
     Guessing,
@@ -58,13 +60,13 @@ impl Model {
 
     /// Does the model score proposals with noisy internal simulations before acting?
     pub fn simulates(self) -> bool {
-        matches!(self, Model::Ssup | Model::NoPrior | Model::NoUpdate)
+        matches!(self, Model::Ssup | Model::NoPrior)
     }
 
     /// Does a run start by scoring initial prior samples in imagination (the memory's first
-    /// entries)? The no-update model has no policy to initialise, so it starts proposing; the
-    /// no-simulation model, like the authors' (its first placement is the best-scored initial
-    /// sample as often as the full model's), imagines only these.
+    /// entries)? The no-update model has no policy to initialise; the no-simulation model,
+    /// like the authors' (its first placement is the best-scored initial sample as often as
+    /// the full model's), imagines only these.
     pub fn scores_initial_samples(self) -> bool {
         matches!(self, Model::Ssup | Model::NoPrior | Model::NoSim)
     }

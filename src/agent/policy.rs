@@ -142,6 +142,23 @@ impl Policy {
         (0..self.tools()).map(|k| self.theta[k * PER_TOOL]).collect()
     }
 
+    /// Puts tool `k`'s Gaussian at `mean` (px, kept in the scene) with sd `sd` (px, kept
+    /// within the bounds); its weight is unchanged.
+    pub fn set_gaussian(&mut self, k: usize, mean: [f64; 2], sd: f64) {
+        let sd = sd.clamp(self.sd_min, self.sd_max);
+        let (mx, my) = (mean[0].clamp(0.0, self.width), mean[1].clamp(0.0, self.height));
+        let t = &mut self.theta[k * PER_TOOL..(k + 1) * PER_TOOL];
+        match self.param {
+            PolicyParam::Scaled => t[1..].copy_from_slice(&[
+                mx / self.scale,
+                my / self.scale,
+                libm::log(sd / self.scale),
+                libm::log(sd / self.scale),
+            ]),
+            PolicyParam::Raw => t[1..].copy_from_slice(&[mx, my, sd, sd]),
+        }
+    }
+
     /// Mean of tool `k` (px).
     pub fn mean(&self, k: usize) -> [f64; 2] {
         let t = &self.theta[k * PER_TOOL..];
