@@ -151,32 +151,36 @@ test('a level built from blank by pointer and keyboard, exported, equals the CLI
     assert.deepEqual(Object.keys(doc.world.objects.Poly), ['type', 'color', 'density', 'friction', 'vertices'], 'a new key where the shipped files put it');
     assert.deepEqual(doc.world.gcond, { type: 'SpecificInGoal', goal: 'Goal', obj: 'Ball', duration: 1 });
 
-    // The CLI reads the file; the page's solution map (75 px) equals `vtools run FILE` point for
-    // point (`vtools grid` takes only built-in ids; Basic's map is checked against it below).
+    // The CLI reads the exported file: the page's solution map (75 px) equals `vtools grid FILE`,
+    // in its fractions and point for point.
     const step = 75;
     const map = await runMap(page, step);
     await page.screenshot({ path: path.join(OUT, 'heatmap-shelf.png') });
-    const jobs = [];
-    for (const tool of ['obj1', 'obj2', 'obj3']) {
-      for (let i = 0; i < map.n; i++) jobs.push(async () => ({ tool, i, r: await nativeRun(file, tool, map.xy[2 * i], map.xy[2 * i + 1]) }));
+    const points = path.join(OUT, 'grid-Shelf.csv');
+    const { stdout } = await execFileP(nativeVtools(), ['grid', file, '--step', String(step), '--json', '--points', points], { cwd: REPO });
+    const nat = JSON.parse(stdout.trim().split('\n').at(-1)).levels.Shelf;
+    assert.deepEqual(Object.keys(nat).sort(), ['obj1', 'obj2', 'obj3']);
+    for (const tool of Object.keys(nat)) {
+      assert.equal(map.summary[tool].valid, nat[tool].valid, `${tool}: valid`);
+      assert.equal(map.summary[tool].solved, nat[tool].solved, `${tool}: solved`);
+      assert.equal(map.summary[tool].p, nat[tool].p, `${tool}: p`);
     }
-    const native = await pooled(jobs);
+    const rows = (await readFile(points, 'utf8')).trim().split('\n').slice(1);
+    const at = new Map(rows.map((l) => {
+      const [, tool, x, y, v, sv] = l.split(',');
+      return [`${tool} ${x} ${y}`, v === 'true' ? (sv === 'true' ? 2 : 1) : 0];
+    }));
     const mismatches = [];
-    const counts = {};
-    for (const { tool, i, r } of native) {
-      const code = r.outcome.status === 'invalid' ? 0 : r.outcome.status === 'solved' ? 2 : 1;
-      const c = (counts[tool] ??= { valid: 0, solved: 0 });
-      if (code) c.valid++;
-      if (code === 2) c.solved++;
-      if (code !== map.results[tool][i]) mismatches.push(`${tool} (${map.xy[2 * i]}, ${map.xy[2 * i + 1]}): page ${map.results[tool][i]}, CLI ${r.outcome.status}`);
+    for (const tool of Object.keys(nat)) {
+      for (let i = 0; i < map.n; i++) {
+        const want = at.get(`${tool} ${map.xy[2 * i]} ${map.xy[2 * i + 1]}`);
+        if (want !== map.results[tool][i]) mismatches.push(`${tool} (${map.xy[2 * i]}, ${map.xy[2 * i + 1]}): page ${map.results[tool][i]}, CLI ${want}`);
+      }
     }
+    assert.equal(at.size, map.n * 3);
     assert.deepEqual(mismatches, []);
-    for (const tool of Object.keys(counts)) {
-      assert.equal(map.summary[tool].valid, counts[tool].valid);
-      assert.equal(map.summary[tool].solved, counts[tool].solved);
-    }
-    t.diagnostic(`Shelf at ${step} px: ${JSON.stringify(map.summary)} (= vtools run on all ${native.length} placements)`);
-    report.shelf = { step, summary: map.summary, placements: native.length, mapMs: map.ms };
+    t.diagnostic(`Shelf at ${step} px: ${JSON.stringify(map.summary)} (= vtools grid on the file, all ${rows.length} points)`);
+    report.shelf = { step, summary: map.summary, points: rows.length, native: nat, mapMs: map.ms };
 
     // Autosave: a reload of ?edit=1 brings the work back.
     await page.reload();
