@@ -3,6 +3,7 @@
 // its "Clear" link), so the page can also serve for piloting and demonstrations.
 
 import { Store, markTrialSolved, completePending, downloadLinks, safeName } from './log.js';
+import { fetchLevelFile } from './levelfile.js';
 
 const GROUP_LABELS = { intro: 'Introduction', practice: 'Practice', original: 'Original (experiment 1)',
   validation: 'Validation (experiment 2)' };
@@ -89,15 +90,9 @@ export class FreePlay {
 
   /** A level file from a URL (`?levelUrl=`), e.g. one being designed; not in the chooser. */
   async openUrl(url) {
-    let text;
-    try {
-      const res = await fetch(url, { cache: 'no-store' });
-      if (!res.ok) throw new Error(`${res.status} ${res.statusText}`);
-      text = await res.text();
-    } catch (e) {
-      throw new Error(`could not load the level file ${url}: ${e.message}`);
-    }
-    const file = new URL(url, location.href).pathname.split('/').pop() || url;
+    const got = await fetchLevelFile(url);
+    const { text } = got;
+    const file = got.file || url;
     this.player.abandon();
     this.visit = { id: file.replace(/\.json$/i, ''), order: this.visits++, startedAt: Date.now(), solved: false };
     this.ui.game.hidden = false;

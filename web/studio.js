@@ -11,6 +11,7 @@
 
 import { SceneView, PALETTE, cssColor, drawToolTile, toolTileWorldSize } from './render.js';
 import { clientToWorld } from './input.js';
+import { fetchLevelFile } from './levelfile.js';
 
 const STORE_KEY = 'vtools:studio';
 const TRY_PREFIX = 'vtools:studio:try:'; // the levels of Play and Watch tabs
@@ -456,15 +457,9 @@ export class Studio {
     const p = this.params;
     if (p.get('levelUrl')) {
       const url = p.get('levelUrl');
-      let text;
-      try {
-        const res = await fetch(url, { cache: 'no-store' });
-        if (!res.ok) throw new Error(`${res.status} ${res.statusText}`);
-        text = await res.text();
-      } catch (e) {
-        throw new Error(`could not load the level file ${url}: ${e.message}`);
-      }
-      const name = new URL(url, location.href).pathname.split('/').pop() || 'level.json';
+      const got = await fetchLevelFile(url);
+      const { text } = got;
+      const name = got.file || 'level.json';
       let doc;
       try {
         doc = JSON.parse(text);
