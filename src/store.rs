@@ -414,25 +414,7 @@ fn apply(c: &Connection, e: &Entry) -> Result<Stored, Applied> {
         .optional()?;
     let done = |action, revision| Ok(Stored { action, key: e.key.clone(), revision });
     let Some((participant, revision, sha)) = stored else {
-        c.prepare_cached(&format!(
-            "INSERT INTO sessions (session_key, participant, study_id, session_id, started_at, finished_at, revision, \
-             n_rows, n_events, sha256, bytes, posts, first_received, last_received, doc) \
-             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, 1, {NOW}, {NOW}, ?12)"
-        ))?
-        .execute(params![
-            e.key,
-            e.participant,
-            e.study_id,
-            e.session_id,
-            e.started_at,
-            e.finished_at,
-            e.rank,
-            e.n_rows,
-            e.n_events,
-            e.sha256,
-            e.text.len(),
-            e.text
-        ])?;
+        write_session(c, e)?;
         record(c, e, Action::Inserted)?;
         return done(Action::Inserted, e.rank);
     };
@@ -449,13 +431,26 @@ fn apply(c: &Connection, e: &Entry) -> Result<Stored, Applied> {
         record(c, e, Action::Stale)?;
         return done(Action::Stale, revision);
     }
+    write_session(c, e)?;
+    record(c, e, Action::Replaced)?;
+    done(Action::Replaced, e.rank)
+}
+
+/// Writes `e` as its session's stored copy: a new row (its first POST), or the newer copy of
+/// an existing one (participant and first_received kept, one more POST counted).
+fn write_session(c: &Connection, e: &Entry) -> rusqlite::Result<()> {
     c.prepare_cached(&format!(
-        "UPDATE sessions SET study_id = ?2, session_id = ?3, started_at = ?4, finished_at = ?5, revision = ?6, \
-         n_rows = ?7, n_events = ?8, sha256 = ?9, bytes = ?10, posts = posts + 1, last_received = {NOW}, doc = ?11 \
-         WHERE session_key = ?1"
+        "INSERT INTO sessions (session_key, participant, study_id, session_id, started_at, finished_at, revision, \
+         n_rows, n_events, sha256, bytes, posts, first_received, last_received, doc) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, 1, {NOW}, {NOW}, ?12) \
+         ON CONFLICT (session_key) DO UPDATE SET study_id = excluded.study_id, session_id = excluded.session_id, \
+         started_at = excluded.started_at, finished_at = excluded.finished_at, revision = excluded.revision, \
+         n_rows = excluded.n_rows, n_events = excluded.n_events, sha256 = excluded.sha256, bytes = excluded.bytes, \
+         posts = posts + 1, last_received = excluded.last_received, doc = excluded.doc"
     ))?
     .execute(params![
         e.key,
+        e.participant,
         e.study_id,
         e.session_id,
         e.started_at,
@@ -467,8 +462,7 @@ fn apply(c: &Connection, e: &Entry) -> Result<Stored, Applied> {
         e.text.len(),
         e.text
     ])?;
-    record(c, e, Action::Replaced)?;
-    done(Action::Replaced, e.rank)
+    Ok(())
 }
 
 /// rusqlite's error is not Clone; a batch reports one failure to every document in it.

@@ -321,6 +321,17 @@ fn a_session_is_one_row_a_retry_changes_nothing_and_a_newer_document_replaces_it
     let h = history(&dir);
     let a_hist: Vec<_> = h.iter().filter(|r| r.0 == "key-aaaaaaaa").map(|r| (r.1.as_str(), r.2)).collect();
     assert_eq!(a_hist, [("inserted", 1), ("replaced", 3), ("stale", 2)], "the replacement is recorded");
+    // Every POST counted on the one row; the replacement keeps the participant and when it first came.
+    let c = rusqlite::Connection::open(dir.join("study.sqlite")).unwrap();
+    let (participant, revision, posts, first, last): (String, i64, i64, String, String) = c
+        .query_row(
+            "SELECT participant, revision, posts, first_received, last_received FROM sessions WHERE session_key = ?1",
+            ["key-aaaaaaaa"],
+            |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?)),
+        )
+        .unwrap();
+    assert_eq!((participant.as_str(), revision, posts), ("p1", 3, 5));
+    assert!(first <= last, "first_received {first} after last_received {last}");
     let st: Value = serde_json::from_str(&get(&a, &s.url("/api/status"), None).body).unwrap();
     assert_eq!((st["sessions"].as_u64(), st["replacements"].as_u64()), (Some(2), Some(1)));
 
