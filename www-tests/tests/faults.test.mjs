@@ -164,6 +164,13 @@ async function setup() {
 
 const expUrl = (site, cfg, pid) => `${site.base}?experiment=1&config=cfg/${cfg}.json&participant=${pid}`;
 
+/** Consent, instructions, and the first level of the sequence on screen. */
+async function enterLevels(page) {
+  await page.click('#consent-yes');
+  await page.click('#instructions-start');
+  await page.waitForSelector('#progress[data-order="1"]');
+}
+
 /** Valid spots for each tool of the level on screen, from the game's own placement check. */
 async function validSpots(page) {
   return page.evaluate(() => {
@@ -271,9 +278,7 @@ test('localStorage full: a warning with the download, and no placement dropped',
     await page.waitForSelector('#warning[data-kind="storage"]:not([hidden])');
     assert.match(await page.textContent('#warning'), /storage is full.*do not reload/s);
     assert.ok(await page.isVisible('#warning-download'), 'the warning offers the download');
-    await page.click('#consent-yes');
-    await page.click('#instructions-start');
-    await page.waitForSelector('#progress[data-order="1"]');
+    await enterLevels(page);
     const placed = [];
     let spots = await validSpots(page);
     await place(page, spots, 'obj1', 0, placed);
@@ -327,9 +332,7 @@ test('a second tab of the same participant takes no placements and continues aft
     site.configs.tabs = { levels: ['Basic', 'Gap'], shuffle: false, intro: null, timeLimitS: 60, speed: 20, autoResetMs: 50 };
     await a.goto(expUrl(site, 'tabs', pid));
     await waitReady(a);
-    await a.click('#consent-yes');
-    await a.click('#instructions-start');
-    await a.waitForSelector('#progress[data-order="1"]');
+    await enterLevels(a);
     const spots = await validSpots(a);
     const placed = [];
     await place(a, spots, 'obj1', 0, placed);
@@ -399,9 +402,7 @@ test('killed mid-run (the tab, then the whole browser) and reopened: every row',
     const url = expUrl(site, 'kill', pid);
     await page.goto(url);
     await waitReady(page);
-    await page.click('#consent-yes');
-    await page.click('#instructions-start');
-    await page.waitForSelector('#progress[data-order="1"]');
+    await enterLevels(page);
     const placed = [];
     let spots = await validSpots(page);
     await place(page, spots, 'obj1', 0, placed);
@@ -463,9 +464,7 @@ test('killed mid-run (the tab, then the whole browser) and reopened: every row',
 async function shortSession(page, url, n) {
   await page.goto(url);
   await waitReady(page);
-  await page.click('#consent-yes');
-  await page.click('#instructions-start');
-  await page.waitForSelector('#progress[data-order="1"]');
+  await enterLevels(page);
   const spots = await validSpots(page);
   const placed = [];
   for (let i = 0; i < n; i++) await place(page, spots, ['obj1', 'obj2', 'obj3'][i % 3], i, placed);
