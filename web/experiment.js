@@ -3,6 +3,7 @@
 // each change, so a reload or a crash resumes at the same level with nothing lost.
 
 import { protocolSequence, listSequence, randomId } from './prng.js';
+import { fetchLevelFile, fileName } from './levelfile.js';
 
 /** A session's idempotency key: the study server stores one document per key. */
 function randomKey() {
@@ -13,7 +14,8 @@ import { Store, markTrialSolved, completePending, postWithRetry, jatosSubmit, do
 export const DEFAULT_CONFIG = {
   title: 'Virtual Tools',
   // "protocol" (the paper's experiment 1), "validation" (the 10 levels of experiment 2), or
-  // a list of level ids.
+  // a list whose entries are level ids or level files, {"url": "levels/Mine.json"} (logged as
+  // the file's name without .json, here Mine).
   levels: 'protocol',
   // Shuffle an explicit list (or "validation") with the participant's seed.
   shuffle: true,
@@ -67,12 +69,22 @@ export function validateConfig(raw, knownIds, source = 'configuration') {
   };
   if (Array.isArray(cfg.levels)) {
     if (cfg.levels.length === 0) fail("'levels' is an empty list");
-    cfg.levels.forEach((id, i) => {
-      if (typeof id !== 'string') fail(`'levels[${i}]' must be a level id, got ${JSON.stringify(id)}`);
-      if (!known.has(id)) fail(`'levels[${i}]': '${id}' is not a level (known: ${knownIds.join(', ')})`);
+    cfg.levels.forEach((entry, i) => {
+      const at = `'levels[${i}]'`;
+      if (entry != null && typeof entry === 'object' && !Array.isArray(entry)) {
+        levelFileEntry(entry, at, fail);
+        return;
+      }
+      if (typeof entry !== 'string') {
+        fail(`${at} must be a level id or a level file {"url": "FILE.json"}, got ${JSON.stringify(entry)}`);
+      }
+      if (/\.json$/i.test(entry)) {
+        fail(`${at}: '${entry}' is not a level id; a level file is written {"url": ${JSON.stringify(entry)}}`);
+      }
+      if (!known.has(entry)) fail(`${at}: '${entry}' is not a level (known: ${knownIds.join(', ')})`);
     });
   } else if (cfg.levels !== 'protocol' && cfg.levels !== 'validation') {
-    fail(`'levels' must be "protocol", "validation" or a list of level ids, got ${JSON.stringify(cfg.levels)}`);
+    fail(`'levels' must be "protocol", "validation" or a list of level ids and level files, got ${JSON.stringify(cfg.levels)}`);
   }
   if (typeof cfg.shuffle !== 'boolean') fail(`'shuffle' must be true or false`);
   str('intro');
@@ -103,8 +115,76 @@ export function validateConfig(raw, knownIds, source = 'configuration') {
   return cfg;
 }
 
-/** Loads the configuration: `?config=URL`, else experiment.json next to the page. */
-export async function loadConfig(params, knownIds) {
+/** Checks the form of a level file entry of `levels`, `{"url": URL}` (relative to the page): the
+ * URL must be on this page's own server (where the page's Content-Security-Policy lets it load
+ * under `vtools serve` too, and where the study's files are kept together) and name a file. Its
+ * content is checked by `loadLevelFiles`. */
+function levelFileEntry(entry, at, fail) {
+  if (!('url' in entry)) fail(`${at}: a level file entry needs "url", e.g. {"url": "levels/Mine.json"}`);
+  for (const k of Object.keys(entry)) {
+    if (k !== 'url' && !k.startsWith('_')) fail(`${at}: unknown key '${k}' in a level file entry (it takes "url")`);
+  }
+  const raw = entry.url;
+  if (typeof raw !== 'string' || raw.trim() === '') fail(`${at}.url must be a non-empty string, got ${JSON.stringify(raw)}`);
+  let u;
+  try {
+    u = new URL(raw, location.href);
+  } catch {
+    fail(`${at}.url is not a URL: ${raw}`);
+  }
+  if (u.origin !== location.origin) {
+    fail(`${at}.url must be on this page's own server (${location.origin}); refused: ${raw}`);
+  }
+  if (!fileName(u)) fail(`${at}.url must name a file (e.g. levels/Mine.json), got ${raw}`);
+}
+
+/**
+ * Fetches the level files of a validated configuration's `levels` list and checks each with the
+ * crate's parser (`wasm.validateLevel`, what free play's `levelUrl` and `vtools` use). Returns
+ * `ids`, the level id of every entry (a file's: its name without .json, as the parser and the
+ * command line name it), and `files`, `{id: {url, file, json}}`. A file that cannot be loaded or
+ * parsed, or whose id is a built-in level's or another file's, is a ConfigError naming the entry.
+ */
+export async function loadLevelFiles(cfg, wasm, knownIds, source = 'configuration') {
+  const files = {};
+  if (!Array.isArray(cfg.levels)) return { ids: null, files };
+  const fail = (msg) => {
+    throw new ConfigError(`${source}: ${msg}`);
+  };
+  const known = new Set(knownIds);
+  const texts = await Promise.all(cfg.levels.map((e) => (typeof e === 'string' ? null
+    : fetchLevelFile(e.url).then((got) => ({ got }), (error) => ({ error })))));
+  const ids = cfg.levels.map((entry, i) => {
+    if (typeof entry === 'string') return entry;
+    const at = `'levels[${i}]'`;
+    const { got, error } = texts[i];
+    if (error) fail(`${at}: ${error.message}`);
+    const url = new URL(entry.url, location.href);
+    const file = fileName(url);
+    const res = wasm.validateLevel(file, got.text);
+    if (!res.ok) fail(`${at}: the level file ${entry.url} is not a valid level: ${res.text}`);
+    const id = res.id;
+    // The study server takes ids of up to 256 characters (src/results.rs).
+    if ([...id].length > 256) fail(`${at}: the level file's name ${entry.url} is longer than 256 characters`);
+    if (known.has(id)) {
+      fail(`${at}: the level file ${entry.url} would be logged as '${id}', the id of a built-in level; ` +
+        'give the file another name');
+    }
+    const same = files[id];
+    if (same && same.url !== url.href) {
+      fail(`${at}: the level files ${same.entry} and ${entry.url} would both be logged as '${id}'; ` +
+        'give them different names');
+    }
+    if (!same) files[id] = { url: url.href, entry: entry.url, file, json: got.text };
+    return id;
+  });
+  for (const f of Object.values(files)) delete f.entry;
+  return { ids, files };
+}
+
+/** Loads the configuration: `?config=URL`, else experiment.json next to the page. With `wasm`,
+ * the level files of its `levels` list are loaded and checked too (`loadLevelFiles`). */
+export async function loadConfig(params, knownIds, wasm = null) {
   const url = params.get('config') ?? 'experiment.json';
   let res;
   try {
@@ -121,14 +201,19 @@ export async function loadConfig(params, knownIds) {
   }
   // `vtools serve` names its results endpoint (relative to the page) on every response.
   const serverResults = res.headers.get('Vtools-Results');
-  return { config: validateConfig(raw, knownIds, url), source: url, serverResults };
+  const config = validateConfig(raw, knownIds, url);
+  const { ids: levelIds, files: levelFiles } = wasm ? await loadLevelFiles(config, wasm, knownIds, url) : { ids: null, files: {} };
+  return { config, source: url, serverResults, levelIds, levelFiles };
 }
 
-/** The main level sequence for a participant (the Intro level is not part of it). */
-export function sequenceFor(cfg, pid) {
+/** The main level sequence for a participant (the Intro level is not part of it): level ids.
+ * `ids`: the id of each entry of a `levels` list (`loadLevelFiles`; without level files, the
+ * list itself). */
+export function sequenceFor(cfg, pid, ids = null) {
   if (cfg.levels === 'protocol') return protocolSequence(pid);
-  const ids = cfg.levels === 'validation' ? VALIDATION : cfg.levels;
-  return listSequence(pid, ids, cfg.shuffle);
+  if (cfg.levels === 'validation') return listSequence(pid, VALIDATION, cfg.shuffle);
+  if (!ids && cfg.levels.some((e) => typeof e !== 'string')) throw new Error('sequenceFor: the level files are not loaded');
+  return listSequence(pid, ids ?? cfg.levels, cfg.shuffle);
 }
 
 const ANON_KEY = 'vtools:anonymous-participant';
@@ -157,7 +242,8 @@ export function identify(params) {
 export class Experiment {
   /**
    * @param {object} o  wasm, player (LevelPlayer), ui (elements), config, configSource, ids,
-   *                    onFatal
+   *                    onFatal; levelIds and levelFiles from loadConfig (a `levels` list with
+   *                    level files)
    */
   constructor(o) {
     Object.assign(this, o);
@@ -183,7 +269,10 @@ export class Experiment {
       revision: 0,
       configSource: this.configSource,
       config: c,
-      sequence: sequenceFor(c, this.ids.pid),
+      sequence: sequenceFor(c, this.ids.pid, this.levelIds),
+      // The level files of the sequence, {id: {url, file, json}}: a resumed session plays the
+      // text it started with, even if the file changed since.
+      levelFiles: this.levelFiles ?? {},
       intro: c.intro,
       phase: 'consent',
       level: null,
@@ -254,8 +343,15 @@ export class Experiment {
       participant: s.pid, studyId: s.studyId, sessionId: s.sessionId, sessionKey: s.sessionKey, revision: s.revision,
       startedAt: s.startedAt, finishedAt: s.finishedAt,
       configSource: s.configSource, config: s.config, intro: s.intro, sequence: s.sequence, userAgent: s.userAgent,
+      ...(Object.keys(s.levelFiles ?? {}).length ? { levelFiles: s.levelFiles } : {}),
       rows: s.rows, events: s.events,
     };
+  }
+
+  /** What the player loads for level `id`: a level file's text, else the built-in id. */
+  levelSpec(id) {
+    const f = this.state.levelFiles?.[id];
+    return f ? { file: f.file, json: f.json } : id;
   }
 
   levelAt(order) {
@@ -354,7 +450,7 @@ export class Experiment {
     if (stored && stored.v === 1 && stored.pid === this.ids.pid) {
       this.state = stored;
       this.state.sessionKey ??= randomKey(); // a session saved before keys existed
-      completePending(this.wasm, this.state.rows);
+      completePending(this.wasm, this.state.rows, undefined, this.state.levelFiles);
       this.event('resume', { text: stored.phase });
       this.save();
     } else {
@@ -508,7 +604,8 @@ export class Experiment {
     const s = this.state;
     s.level = { id: this.levelAt(order), order, startedAt: Date.now(), solved: false, timeUp: false, attempts: 0 };
     s.phase = 'level';
-    this.event('level_start');
+    // A level file's start names its URL.
+    this.event('level_start', { text: s.levelFiles?.[s.level.id]?.url ?? '' });
     this.save();
     this.show();
   }
@@ -523,7 +620,7 @@ export class Experiment {
     ui.next.hidden = false;
     ui.progress.textContent = lv.order === 0 ? 'Practice level' : `Level ${lv.order} of ${s.sequence.length}`;
     ui.progress.dataset.order = String(lv.order);
-    this.player.load(lv.id, { attempts: lv.attempts, locked: lv.solved });
+    this.player.load(this.levelSpec(lv.id), { attempts: lv.attempts, locked: lv.solved });
     this.player.lockOnSolve = true;
     this.updateNext();
     this.onLayout?.();

@@ -33,17 +33,19 @@ export function markTrialSolved(rows, trialOrder) {
 }
 
 /** Placements whose run a reload cut off (`RunEnd` pending): their outcome is computed now with
- * the same (deterministic) simulation, `RunEnd = interrupted`. A level that cannot be loaded by
- * id any more (a level file from a URL: `canLoad` false) keeps `SuccessPlace` empty. */
-export function completePending(wasm, rows, canLoad = () => true) {
+ * the same (deterministic) simulation, `RunEnd = interrupted`. A level file's rows are run on
+ * its text in `files` (`{id: {file, json}}`, the experiment's level files); a level that cannot
+ * be loaded any more (free play's `levelUrl`: `canLoad` false) keeps `SuccessPlace` empty. */
+export function completePending(wasm, rows, canLoad = () => true, files = {}) {
   for (const r of rows) {
     if (r.RunEnd !== 'pending') continue;
     r.RunEnd = 'interrupted';
-    if (!canLoad(r.Trial)) {
+    const file = files?.[r.Trial];
+    if (!file && !canLoad(r.Trial)) {
       r.SuccessPlace = null;
       continue;
     }
-    const g = new wasm.Game(r.Trial);
+    const g = file ? wasm.Game.fromJson(file.file, file.json) : new wasm.Game(r.Trial);
     try {
       const placed = g.place(r.Tool, r.PosX, r.PosY);
       r.SuccessPlace = placed.valid && g.finish().status === 'solved';

@@ -125,10 +125,11 @@ async function boot() {
   // stays: its data-state is what the tests wait on, and an error still shows on the page.)
   if (p.get('experiment') === '1' && p.get('debug') !== '1') statusEl.dataset.quiet = '';
   if (p.get('experiment') === '1') {
-    const { config, source, serverResults } = await loadConfig(p, levels.map((l) => l.id));
+    // The settings, and the level files of their `levels` list, fetched and parsed before anything starts.
+    const { config, source, serverResults, levelIds, levelFiles } = await loadConfig(p, levels.map((l) => l.id), wasm);
     controller = new Experiment({
       wasm, player, ui: shell, config, configSource: source, ids: identify(p), speedOverride: speed > 0 ? speed : null,
-      serverResults,
+      serverResults, levelIds, levelFiles,
     });
     controller.onLayout = () => layout(player);
     await controller.start();
