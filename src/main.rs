@@ -82,9 +82,18 @@ enum Command {
         contacts: Option<String>,
     },
     /// Replay recorded placements and report agreement with their recorded outcome.
+    ///
+    /// Each row is matched by its Trial to a built-in level (`vtools levels`) or to a level
+    /// file given with `--level` (its id is the file name without .json, as the experiment
+    /// logs it).
     Replay {
         #[arg(long, value_name = "CSV")]
         placements: PathBuf,
+        /// A level file (.json, the authors' schema) whose rows to replay too: rows whose
+        /// Trial is the file name without .json (`--level study/Mine.json` for Trial `Mine`).
+        /// Repeatable; a file named like a built-in level or like another file is an error.
+        #[arg(long = "level", value_name = "FILE.json")]
+        levels: Vec<String>,
         #[arg(long)]
         json: bool,
         /// Write the placements whose outcome differs (CSV) here.
@@ -395,8 +404,8 @@ fn run(cli: &Cli) -> Result<(), String> {
             });
             out!("{doc}");
         }
-        Command::Replay { placements, json, disagreements, skip_bad } => {
-            let (rep, unreadable) = replay_cmd(placements, disagreements.as_deref(), *skip_bad, &cfg)?;
+        Command::Replay { placements, levels, json, disagreements, skip_bad } => {
+            let (rep, unreadable) = replay_cmd(placements, levels, disagreements.as_deref(), *skip_bad, &cfg)?;
             out!(
                 "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
                 "level",
@@ -658,6 +667,7 @@ const REPLAY_CHUNK: usize = 4096;
 /// disagreements as they come. Returns the report and how many unreadable rows were skipped.
 fn replay_cmd(
     placements: &Path,
+    level_files: &[String],
     disagreements: Option<&Path>,
     skip_bad: bool,
     cfg: &PhysicsConfig,
@@ -667,6 +677,12 @@ fn replay_cmd(
     let name = placements.display().to_string();
     let mut rd = data::PlacementReader::open(placements).map_err(|e| e.to_string())?.skip_bad(skip_bad);
     let mut replayer = Replayer::new(cfg, if skip_bad { BadRows::Skip } else { BadRows::Fail });
+    for f in level_files {
+        if !f.ends_with(".json") {
+            return Err(format!("--level {f}: not a level file (.json); built-in levels need no --level"));
+        }
+        replayer.add_level(load_level(f)?).map_err(|e| format!("{f}: {e}"))?;
+    }
     let cannot = |p: &Path, e: std::io::Error| format!("cannot write {}: {e}", p.display());
     let mut out = match disagreements {
         Some(p) => {

@@ -93,6 +93,15 @@ pub enum ReplayError {
     UnknownTool { line: u64, level: String, tool: String, available: String },
 }
 
+/// Why [`Replayer::add_level`] refused a level: its id is taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LevelClash {
+    #[error("level id '{0}' is a built-in level (rename the file)")]
+    BuiltIn(String),
+    #[error("level id '{0}' is given twice")]
+    Twice(String),
+}
+
 /// What to do with a row whose level or tool is unknown.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BadRows {
@@ -145,6 +154,22 @@ pub struct Replayer<'a> {
 impl<'a> Replayer<'a> {
     pub fn new(cfg: &'a PhysicsConfig, bad: BadRows) -> Self {
         Replayer { cfg, bad, levels: BTreeMap::new(), report: ReplayReport::default() }
+    }
+
+    /// Adds a level besides the built-in ones (e.g. a level file): rows whose `Trial` is its
+    /// id replay on it. Refused if the id is a built-in level's or one added before. Add the
+    /// levels before the first [`Replayer::push`] (rows pushed earlier were matched without it).
+    pub fn add_level(&mut self, level: Level) -> Result<(), LevelClash> {
+        if catalog::entry(&level.id).is_some() {
+            return Err(LevelClash::BuiltIn(level.id));
+        }
+        // An `Err` entry is an id earlier rows named and the catalog lacks: known from now on.
+        if let Some(Ok(_)) = self.levels.get(&level.id) {
+            return Err(LevelClash::Twice(level.id));
+        }
+        let checker = PlacementChecker::new(&level);
+        self.levels.insert(level.id.clone(), Ok((level, checker)));
+        Ok(())
     }
 
     /// Replays `rows` (in parallel natively) and adds them to the report; each disagreement

@@ -97,3 +97,70 @@ fn levels_checks_and_lists_files() {
     let (ok, _, err) = vtools(&["levels", bad.to_str().unwrap()]);
     assert!(!ok && err.contains("Broken.json"), "{err}");
 }
+
+/// Basic's known solution (obj2 at 82,416) and miss (obj1 at 85,252) as rows of `trial`.
+fn basic_rows(trial: &str) -> String {
+    format!(
+        "ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace\n\
+         p,{trial},0,obj2,82,416,100,True,1,True\n\
+         p,{trial},1,obj1,85,252,200,True,1,False\n"
+    )
+}
+
+#[test]
+fn replay_matches_rows_to_level_files_by_name() {
+    let dir = scratch("replay");
+    let file = basic_copy(&dir, "MyBasic");
+    let csv = dir.join("placements.csv");
+    // The file's rows with one on the built-in Basic, recorded as a failure although it solves.
+    let text = format!("{}p,Basic,0,obj2,82,416,100,True,1,False\n", basic_rows("MyBasic"));
+    std::fs::write(&csv, text).unwrap();
+    let csv = csv.to_str().unwrap();
+    // Without the file its rows name an unknown level, as before.
+    let (ok, _, err) = vtools(&["replay", "--placements", csv]);
+    assert!(!ok && err.contains("line 2") && err.contains("unknown level 'MyBasic'"), "{err}");
+    let (ok, out, err) = vtools(&["replay", "--placements", csv, "--level", &file, "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!((v["total"].as_u64(), v["agree"].as_u64()), (Some(3), Some(2)), "{v}");
+    let mine = &v["levels"]["MyBasic"];
+    assert_eq!((mine["total"].as_u64(), mine["agree"].as_u64()), (Some(2), Some(2)), "{v}");
+    assert_eq!((mine["success_rate"].as_f64(), mine["fail_rate"].as_f64()), (Some(1.0), Some(1.0)), "{v}");
+    assert_eq!(v["levels"]["Basic"]["agree"], 0, "{v}");
+    assert_eq!(v["skipped"], 0, "{v}");
+    // The table names the file's level too.
+    assert!(out.lines().any(|l| l.starts_with("MyBasic ")), "{out}");
+    // Another level's rows still fail as unknown, or are skipped with --skip-bad.
+    let other = dir.join("other.csv");
+    std::fs::write(&other, format!("{}p,Theirs,0,obj1,1,1,100,True,1,False\n", basic_rows("MyBasic"))).unwrap();
+    let other = other.to_str().unwrap();
+    let (ok, _, err) = vtools(&["replay", "--placements", other, "--level", &file]);
+    assert!(!ok && err.contains("line 4") && err.contains("unknown level 'Theirs'"), "{err}");
+    let (ok, out, err) = vtools(&["replay", "--placements", other, "--level", &file, "--skip-bad", "--json"]);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!((v["total"].as_u64(), v["agree"].as_u64(), v["skipped"].as_u64()), (Some(2), Some(2), Some(1)), "{v}");
+}
+
+#[test]
+fn replay_refuses_a_level_file_whose_id_is_taken() {
+    let dir = scratch("replay-clash");
+    let csv = dir.join("placements.csv");
+    std::fs::write(&csv, basic_rows("Basic")).unwrap();
+    let csv = csv.to_str().unwrap();
+    // Named like a built-in level.
+    let builtin = basic_copy(&dir, "Basic");
+    let (ok, out, err) = vtools(&["replay", "--placements", csv, "--level", &builtin]);
+    assert!(!ok && out.is_empty(), "{out}");
+    assert!(err.contains(&builtin) && err.contains("'Basic'") && err.contains("built-in"), "{err}");
+    // Two files of the same name, in different directories.
+    let mine = basic_copy(&dir, "MyBasic");
+    let sub = dir.join("sub");
+    std::fs::create_dir_all(&sub).unwrap();
+    let again = basic_copy(&sub, "MyBasic");
+    let (ok, _, err) = vtools(&["replay", "--placements", csv, "--level", &mine, "--level", &again]);
+    assert!(!ok && err.contains(&again) && err.contains("'MyBasic'") && err.contains("given twice"), "{err}");
+    // A level id is not a file.
+    let (ok, _, err) = vtools(&["replay", "--placements", csv, "--level", "Gap"]);
+    assert!(!ok && err.contains("--level Gap") && err.contains(".json"), "{err}");
+}
