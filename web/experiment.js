@@ -160,7 +160,7 @@ export async function loadLevelFiles(cfg, wasm, knownIds, source = 'configuratio
     const { got, error } = texts[i];
     if (error) fail(`${at}: ${error.message}`);
     const url = new URL(entry.url, location.href);
-    const file = fileName(url);
+    const { file } = got; // non-null: validateConfig checked that the URL names a file
     const res = wasm.validateLevel(file, got.text);
     if (!res.ok) fail(`${at}: the level file ${entry.url} is not a valid level: ${res.text}`);
     const id = res.id;
