@@ -5,7 +5,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vtools::agent::eval::{self, EvalSpec, Shard};
 use vtools::agent::policy::{Policy, PolicyParam, StepRule};
-use vtools::agent::prior::{Prior, PriorY, Proposer};
+use vtools::agent::prior::{Prior, PriorUnder, PriorY, Proposer};
 use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryRule, Model, Origin, Reason};
 use vtools::{catalog, PhysicsConfig, PlacementChecker};
 
@@ -210,6 +210,11 @@ fn config_loads_with_defaults_and_rejects_unknown_fields() {
     assert!(AgentConfig::from_json(r#"{"n_sim": 2}"#).is_err());
     assert!(AgentConfig::from_json(r#"{"n_sims": 0}"#).is_err());
     assert!(AgentConfig::from_json(r#"{"epsilon": 1.5}"#).is_err());
+    let c = AgentConfig::from_json(r#"{"prior_under": "centre", "prior_under_reach": 2}"#).unwrap();
+    assert_eq!((c.prior_under, c.prior_under_reach), (PriorUnder::Centre, 2.0));
+    let e = AgentConfig::from_json(r#"{"prior_under_reach": -1}"#).unwrap_err().to_string();
+    assert!(e.contains("prior_under_reach"), "{e}");
+    assert!(AgentConfig::from_json(r#"{"prior_under": "middle"}"#).unwrap_err().to_string().contains("prior_under"));
 }
 
 #[test]
@@ -701,6 +706,47 @@ fn below_prior_puts_overlapping_draws_under_their_object() {
     assert!(under >= 100 && over == 0, "below: {under} flush under, {over} flush on the blocker of 1000");
     let (g_under, g_over) = count(PriorY::Gaussian);
     assert!(g_under >= 30 && g_over >= 30, "gaussian: {g_under} under, {g_over} on the blocker of 1000");
+}
+
+/// `prior_under: "centre"` sends a draw under its object only when the tool's box holds the
+/// object's centre (widened by `reach` tool half-widths): on Prevention_A the plank obj3
+/// (56 x 4) then rarely lands flush under the blocker (y 400 - 3 - 2 = 395), where
+/// `overlap` puts it often (275 against 7 of 1000 draws with seed 9), and obj1 (20 x 80)
+/// lands under it (y 357) only with its middle within 10 px (reach 1) or 20 px (reach 2) of
+/// the blocker's centre x, 480.
+#[test]
+fn centre_rule_sends_only_draws_level_with_the_centre_under_the_object() {
+    let physics = PhysicsConfig::default();
+    let level = catalog::load("Prevention_A").unwrap();
+    let checker = PlacementChecker::new(&level);
+    let draws = |under: PriorUnder, reach: f64, tool: &str, flush: f64| {
+        let prior = Prior::new(&level, &physics, 20.0, PriorY::Below, 200.0)
+            .unwrap()
+            .with_clearance(3.0)
+            .with_right_margin(0.0)
+            .with_reject_above(true)
+            .with_under(under, reach);
+        let p = Proposer::Prior(prior);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        (0..1000)
+            .map(|_| p.sample_valid(&mut rng, &checker, tool, 1000).unwrap())
+            .filter(|&(x, y)| (440.0..=500.0).contains(&x) && (y - flush).abs() < 1e-9)
+            .map(|(x, _)| x)
+            .collect::<Vec<f64>>()
+    };
+    let overlap = draws(PriorUnder::Overlap, 1.0, "obj3", 395.0).len();
+    let centre = draws(PriorUnder::Centre, 1.0, "obj3", 395.0).len();
+    assert!(
+        overlap >= 100 && centre * 10 <= overlap,
+        "plank flush under the blocker: overlap {overlap}, centre {centre} of 1000"
+    );
+    for reach in [1.0, 2.0] {
+        let xs = draws(PriorUnder::Centre, reach, "obj1", 357.0);
+        assert!(xs.len() >= 10, "reach {reach}: only {} of 1000 under the blocker", xs.len());
+        let far = xs.iter().map(|x| (x - 480.0).abs()).fold(0.0, f64::max);
+        assert!(far <= 10.0 * reach + 1e-9, "reach {reach}: a tool {far} px from the centre went under");
+        assert!(reach == 1.0 || far > 10.0, "reach 2 never used its wider reach ({far} px)");
+    }
 }
 
 /// Each `reward_norm` divides d_min by its own distance: `no_action` by the no-action run's

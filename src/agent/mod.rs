@@ -119,6 +119,12 @@ pub struct AgentConfig {
     /// Prior (`prior_y: "below"`): a point drawn above the scene is resampled instead of being
     /// moved under the ceiling.
     pub prior_reject_above: bool,
+    /// Prior (`prior_y: "below"`): which drawn points go just under their object: `overlap`
+    /// (the tool would overlap it) or `centre` (the tool's bounding box holds its centre).
+    pub prior_under: prior::PriorUnder,
+    /// With `prior_under: "centre"`: how far the tool's middle may be from the object's centre,
+    /// in half-widths of the tool's bounding box (1: the box holds the centre).
+    pub prior_under_reach: f64,
     /// Prior: how the object a sample is drawn near is chosen (`uniform`, `width`, `area`).
     pub prior_object_weight: prior::ObjectWeight,
     /// Prior: points drawn near one chosen object before another is chosen (1: a new object
@@ -284,6 +290,8 @@ impl Default for AgentConfig {
             prior_object_tries: 100,
             prior_object_weight: prior::ObjectWeight::Area,
             prior_reject_above: true,
+            prior_under: prior::PriorUnder::Overlap,
+            prior_under_reach: 1.0,
             prior_y: PriorY::Below,
             prior_y_sd: 200.0,
             prior_slide_step: 0.0,
@@ -346,7 +354,8 @@ impl AgentConfig {
             return bad("learning_rate_real must be finite and >= 0");
         }
         // Each number finite and on its side of zero; the message names the field.
-        let checks: [(&str, f64, f64); 15] = [
+        let checks: [(&str, f64, f64); 16] = [
+            ("prior_under_reach", self.prior_under_reach, 0.0),
             ("threshold", self.threshold, f64::NEG_INFINITY),
             ("learning_rate", self.learning_rate, 0.0),
             ("max_step", self.max_step, f64::NEG_INFINITY),
@@ -642,6 +651,7 @@ impl Agent {
                     .with_x_tail(cfg.prior_x_tail_sd)
                     .with_object_tries(cfg.prior_object_tries)
                     .with_reject_above(cfg.prior_reject_above)
+                    .with_under(cfg.prior_under, cfg.prior_under_reach)
                     .with_object_weight(cfg.prior_object_weight),
             ),
             Sampler::Uniform => Proposer::Uniform { width: level.dims.x, height: level.dims.y },

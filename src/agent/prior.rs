@@ -38,7 +38,8 @@ pub struct Extent {
     pub x_max: f64,
     pub y_min: f64,
     pub y_max: f64,
-    /// Body position (y of the ball centre / area centroid).
+    /// Body position (the ball centre / area centroid).
+    pub x_centre: f64,
     pub y_centre: f64,
     /// Its solid shapes (world coordinates, at rest).
     pub shapes: Vec<geom::Shape>,
@@ -78,6 +79,19 @@ pub enum PriorY {
     /// as the tool's half-height either side of its point). The tails land flush on the floor
     /// and under the ceiling: the whole-number heights of the authors' prior samples.
     Below,
+}
+
+/// With `PriorY::Below`, which drawn points go just under their object.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorUnder {
+    /// Every point whose tool would overlap the object.
+    #[default]
+    Overlap,
+    /// Only a point whose tool's bounding box holds the object's centre; a tool that merely
+    /// overlaps the object stays where it was drawn (and is resampled when invalid). Thin
+    /// tools and wide, thin objects then rarely end up underneath.
+    Centre,
 }
 
 /// The object-based prior of one level.
@@ -120,6 +134,11 @@ pub struct Prior {
     /// being moved under the ceiling; a point inside the scene whose tool reaches out of it is
     /// still moved back in.
     pub reject_above: bool,
+    /// With `PriorY::Below`: which points go under their object (see [`PriorUnder`]).
+    pub under: PriorUnder,
+    /// With `PriorUnder::Centre`: how far from the object's centre, in half-widths of the tool's
+    /// bounding box, the tool's middle may be (1: the box holds the centre).
+    pub under_reach: f64,
 }
 
 impl Prior {
@@ -146,6 +165,7 @@ impl Prior {
                 x_max: hi.x,
                 y_min: lo.y,
                 y_max: hi.y,
+                x_centre: world.pose(i).x,
                 y_centre: world.pose(i).y,
                 shapes,
             });
@@ -172,6 +192,8 @@ impl Prior {
             object_tries: 1,
             reject_above: false,
             object_cdf: Vec::new(),
+            under: PriorUnder::Overlap,
+            under_reach: 1.0,
         })
     }
 
@@ -212,6 +234,13 @@ impl Prior {
     /// The same prior with points above the scene rejected (see [`Prior::reject_above`]).
     pub fn with_reject_above(mut self, reject: bool) -> Prior {
         self.reject_above = reject;
+        self
+    }
+
+    /// The same prior with another rule for which points go under their object.
+    pub fn with_under(mut self, under: PriorUnder, reach: f64) -> Prior {
+        self.under = under;
+        self.under_reach = reach;
         self
     }
 
@@ -326,9 +355,17 @@ impl Prior {
             // whole-number heights under objects and on floors fit that, not the tool's box);
             // x is left as drawn (a tool through a side wall is resampled).
             let half = (hi.y - lo.y) / 2.0;
-            let at = Vec2::new(x, y);
-            let hits =
-                self.tool_shapes[ti].iter().any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)));
+            let hits = match self.under {
+                PriorUnder::Overlap => {
+                    let at = Vec2::new(x, y);
+                    self.tool_shapes[ti].iter().any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)))
+                }
+                PriorUnder::Centre => {
+                    let reach = self.under_reach * (hi.x - lo.x) / 2.0;
+                    let mid = x + (lo.x + hi.x) / 2.0;
+                    libm::fabs(o.x_centre - mid) <= reach && (y + lo.y..=y + hi.y).contains(&o.y_centre)
+                }
+            };
             let y = if hits { o.y_min - c - half } else { y };
             let (bottom, top) = (c + half, self.height - c - half);
             return (x, if bottom <= top { y.clamp(bottom, top) } else { y });
