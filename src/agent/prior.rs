@@ -88,9 +88,10 @@ pub enum PriorUnder {
     /// Every point whose tool would overlap the object.
     #[default]
     Overlap,
-    /// Only a point whose tool's bounding box holds the object's centre; a tool that merely
-    /// overlaps the object stays where it was drawn (and is resampled when invalid). Thin
-    /// tools and wide, thin objects then rarely end up underneath.
+    /// Only a point whose tool's bounding box holds the object's centre (in x, widened by
+    /// [`Prior::under_reach`]); a tool that merely overlaps the object stays where it was drawn
+    /// (and is resampled when invalid). Thin tools and wide, thin objects then rarely end up
+    /// underneath.
     Centre,
 }
 
