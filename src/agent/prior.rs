@@ -160,14 +160,15 @@ impl Prior {
             }
             let corners: Vec<Vec2> = shapes.iter().flat_map(|s| <[Vec2; 2]>::from(s.aabb())).collect();
             let (lo, hi) = geom::points_aabb(&corners);
+            let pose = world.pose(i);
             objects.push(Extent {
                 name: world.name(i).to_string(),
                 x_min: lo.x,
                 x_max: hi.x,
                 y_min: lo.y,
                 y_max: hi.y,
-                x_centre: world.pose(i).x,
-                y_centre: world.pose(i).y,
+                x_centre: pose.x,
+                y_centre: pose.y,
                 shapes,
             });
         }
