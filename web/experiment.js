@@ -336,6 +336,11 @@ export class Experiment {
     return this.state && !this.blocked && this.store.error != null && !this.state.upload?.done;
   }
 
+  /** Resolves once the latest save is on disk (its IndexedDB copy written); false if it failed. */
+  flushed() {
+    return this.store.flushed();
+  }
+
   /** The document that is downloaded or uploaded. */
   doc() {
     const s = this.state;

@@ -57,7 +57,8 @@ export function completePending(wasm, rows, canLoad = () => true, files = {}) {
 
 // IndexedDB, for a second copy of a Store: Chromium writes localStorage to disk a few seconds
 // after a change (a browser killed in between loses the latest saves; measured in
-// www-tests/tests/faults.test.mjs), while an IndexedDB transaction is on disk when it completes.
+// www-tests/tests/faults.test.mjs), while a 'strict' IndexedDB transaction is on disk when it
+// completes (the default durability may leave it in the OS's buffers).
 const IDB_NAME = 'vtools';
 const IDB_STORE = 'store';
 let idbPromise = null;
@@ -81,7 +82,7 @@ async function idbDo(mode, fn) {
   const db = await idb();
   if (!db) throw new Error('IndexedDB is not available');
   return new Promise((resolve, reject) => {
-    const tx = db.transaction(IDB_STORE, mode);
+    const tx = db.transaction(IDB_STORE, mode, { durability: 'strict' });
     const req = fn(tx.objectStore(IDB_STORE));
     tx.oncomplete = () => resolve(req.result);
     tx.onerror = () => reject(tx.error);

@@ -169,6 +169,9 @@ async function boot() {
   window.vtools = {
     rows: () => structuredClone(controller.doc().rows),
     events: () => structuredClone(controller.doc().events),
+    // The experiment's saves reach disk a few ms after the placement (see log.js); free play
+    // keeps localStorage only.
+    flushed: async () => (controller.flushed ? controller.flushed() : true),
     stats: () => structuredClone(player.stats),
     player,
     watch: watch?.seam(),

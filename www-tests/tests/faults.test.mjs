@@ -429,12 +429,16 @@ test('killed mid-run (the tab, then the whole browser) and reopened: every row',
     assert.equal(got[1].SuccessPlace, (await nativeRun('Basic', 'obj2', got[1].PosX, got[1].PosY)) === 'solved');
     console.log(`renderer crash mid-run: ${got.length}/${placed.length} rows after reopening, the cut run completed (interrupted)`);
 
-    // 2. The whole browser is killed (SIGKILL) mid-run, a moment after the placement.
+    // 2. The whole browser is killed (SIGKILL) mid-run, a moment after the placement: as soon as
+    // its save is on disk (a kill inside those few ms could lose it, as it could any write).
     spots = await validSpots(page);
     await selectTool(page, 'obj3');
     const [x3, y3] = spots.obj3[5];
+    const clicked = Date.now();
     await clickWorld(page, x3, y3);
     await page.waitForFunction(() => window.vtools.rows().length === 3);
+    assert.equal(await page.evaluate(() => window.vtools.flushed()), true, 'the placement was written to IndexedDB');
+    const savedMs = Date.now() - clicked;
     placed.push({ Trial: 'Basic', TrialOrder: 1, AttemptNum: 2, Tool: 'obj3', x: x3, y: y3 });
     assert.equal(await page.getAttribute('#stage', 'data-phase'), 'running');
     const bpid = browserPid(profile);
@@ -449,7 +453,7 @@ test('killed mid-run (the tab, then the whole browser) and reopened: every row',
     await page.goto(url);
     await waitReady(page);
     got = await rows(page);
-    console.log(`browser SIGKILL mid-run: ${got.length}/${placed.length} rows after relaunching on the same profile`);
+    console.log(`browser SIGKILL mid-run: ${got.length}/${placed.length} rows after relaunching on the same profile (killed ${savedMs} ms after the click, once saved)`);
     assert.equal(await page.getAttribute('#progress', 'data-order'), '1', 'same level after the browser was killed');
     assertAllRows(got, placed, 'after the browser was killed');
     assert.equal(got[2].RunEnd, 'interrupted');
