@@ -817,3 +817,55 @@ fn policy_init_moves_each_gaussian_to_its_initial_samples() {
         assert!((t.mean[0] - 300.0).abs() < 5.0 && (t.mean[1] - 300.0).abs() < 5.0, "{t:?}");
     }
 }
+
+/// The reward an event reports (imagined or real), if it has one.
+fn event_reward(e: &AgentEvent) -> Option<f64> {
+    match e {
+        AgentEvent::PriorSample { reward, .. }
+        | AgentEvent::Proposal { reward, .. }
+        | AgentEvent::Simulated { reward, .. }
+        | AgentEvent::Action { reward, .. } => Some(*reward),
+        _ => None,
+    }
+}
+
+/// Counts (prior, policy) proposals made before and after the first reward above `v`.
+fn proposal_sources(events: &[AgentEvent], v: f64) -> [[usize; 2]; 2] {
+    use vtools::agent::Source;
+    let mut seen = false;
+    let mut n = [[0; 2]; 2];
+    for e in events {
+        if let AgentEvent::Proposal { source, .. } = e {
+            n[seen as usize][(*source == Source::Policy) as usize] += 1;
+        }
+        seen |= event_reward(e).is_some_and(|r| r > v);
+    }
+    n
+}
+
+#[test]
+fn prior_until_reward_keeps_proposals_on_the_prior_until_a_reward_clears_it() {
+    // Unsupport: most placements move nothing that matters, so rewards stay near 0 for a while.
+    let v = 0.5;
+    let cfg = AgentConfig { prior_until_reward: Some(v), ..AgentConfig::default() };
+    let (mut with, mut without) = ([[0; 2]; 2], [[0; 2]; 2]);
+    for seed in 0..6 {
+        let n = proposal_sources(&events("Unsupport", Model::Ssup, &cfg, seed), v);
+        let d = proposal_sources(&events("Unsupport", Model::Ssup, &AgentConfig::default(), seed), v);
+        for i in 0..2 {
+            for j in 0..2 {
+                with[i][j] += n[i][j];
+                without[i][j] += d[i][j];
+            }
+        }
+    }
+    // [before, after][prior, policy]
+    assert_eq!(with[0][1], 0, "no policy proposal before a reward above {v}: {with:?}");
+    assert!(with[0][0] >= 20, "prior proposals before it: {with:?}");
+    assert!(with[1][1] > 0, "the policy is searched once a reward cleared {v}: {with:?}");
+    assert!(without[0][1] > without[0][0], "by default the policy is searched from the start: {without:?}");
+    let bad = AgentConfig { prior_until_reward: Some(f64::NAN), ..AgentConfig::default() };
+    let e = bad.validate().unwrap_err().to_string();
+    assert!(e.contains("prior_until_reward"), "{e}");
+    assert_eq!(AgentConfig::from_json(r#"{"prior_until_reward": 0.3}"#).unwrap().prior_until_reward, Some(0.3));
+}

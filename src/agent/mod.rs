@@ -81,6 +81,10 @@ pub struct AgentConfig {
     pub threshold: f64,
     /// Probability of proposing from the prior instead of the policy.
     pub epsilon: f64,
+    /// With a value, a model that imagines takes every proposal from its sampler (the prior;
+    /// uniform for no-prior) until some imagined or real reward has exceeded it, so a policy
+    /// that has learnt nothing is not searched; none: the policy from the first proposal.
+    pub prior_until_reward: Option<f64>,
     /// REINFORCE step size for imagined rewards (with `policy_param: "scaled"`, parameters
     /// in units of `policy_sd`; with `"raw"`, px).
     pub learning_rate: f64,
@@ -292,6 +296,7 @@ impl Default for AgentConfig {
             prior_reject_above: true,
             prior_under: prior::PriorUnder::Overlap,
             prior_under_reach: 1.0,
+            prior_until_reward: None,
             prior_y: PriorY::Below,
             prior_y_sd: 200.0,
             prior_slide_step: 0.0,
@@ -346,6 +351,9 @@ impl AgentConfig {
         }
         if self.failure_value.is_some_and(|v| !v.is_finite()) {
             return bad("failure_value must be finite");
+        }
+        if self.prior_until_reward.is_some_and(|v| !v.is_finite()) {
+            return bad("prior_until_reward must be finite");
         }
         if !(self.real_weight.is_finite() && self.real_weight > 0.0) {
             return bad("real_weight must be finite and positive");
@@ -616,6 +624,8 @@ pub struct Agent {
     /// Has the policy learnt from a positive reward yet? Until then the no-sim model, which
     /// has no imagined rewards to start from, proposes from the prior.
     informed: bool,
+    /// Some reward has exceeded `prior_until_reward`.
+    rewarded: bool,
     attempts: Vec<Attempt>,
     sims: u64,
     finished: Option<AgentEvent>,
@@ -694,6 +704,7 @@ impl Agent {
             tried: Vec::new(),
             since_action: 0,
             informed: false,
+            rewarded: false,
             attempts: Vec::new(),
             sims: 0,
             finished: None,
@@ -830,9 +841,11 @@ impl Agent {
             Sampler::Prior => Source::Prior,
             Sampler::Uniform => Source::Uniform,
         };
-        let use_policy = self.model.updates()
-            && (self.informed || self.model.simulates())
-            && self.rng.random::<f64>() >= self.cfg.epsilon;
+        let learnt = match self.cfg.prior_until_reward {
+            Some(_) if self.model.simulates() => self.rewarded,
+            _ => self.informed || self.model.simulates(),
+        };
+        let use_policy = self.model.updates() && learnt && self.rng.random::<f64>() >= self.cfg.epsilon;
         if use_policy {
             for _ in 0..self.cfg.max_resample {
                 let (k, x, y) = self.policy.sample(&mut self.rng);
@@ -880,6 +893,7 @@ impl Agent {
 
     /// A REINFORCE step on an imagined reward (`real`: on a real outcome or a counterfactual).
     fn learn(&mut self, k: usize, x: f64, y: f64, r: f64, real: bool) {
+        self.note_reward(r);
         if self.model.updates() {
             let lr = if real {
                 self.cfg.learning_rate_real.unwrap_or(self.cfg.learning_rate)
@@ -891,6 +905,13 @@ impl Agent {
             if r > 0.0 {
                 self.informed = true;
             }
+        }
+    }
+
+    /// Every reward the model learns from or acts on passes here.
+    fn note_reward(&mut self, r: f64) {
+        if self.cfg.prior_until_reward.is_some_and(|v| r > v) {
+            self.rewarded = true;
         }
     }
 
@@ -933,6 +954,7 @@ impl Agent {
         let (reward, paths) = self.score(k, x, y);
         let c = Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, source.into());
         if reward > self.cfg.threshold {
+            self.note_reward(reward);
             let act = match self.cfg.act_on {
                 ActOn::Proposal => c,
                 ActOn::Best => {
