@@ -621,11 +621,11 @@ pub struct Agent {
     /// counterfactual.
     tried: Vec<(usize, f64, f64)>,
     since_action: usize,
-    /// Has the policy learnt from a positive reward yet? Until then the no-sim model, which
-    /// has no imagined rewards to start from, proposes from the prior.
-    informed: bool,
-    /// Some reward has exceeded `prior_until_reward`.
-    rewarded: bool,
+    /// The highest reward learnt from or acted on so far (-inf before any). Until it is
+    /// positive the no-sim model, which has no imagined rewards to start from, proposes from
+    /// the prior; with `prior_until_reward`, every model that imagines does until it exceeds
+    /// that value.
+    best_reward: f64,
     attempts: Vec<Attempt>,
     sims: u64,
     finished: Option<AgentEvent>,
@@ -703,8 +703,7 @@ impl Agent {
             candidates: Vec::new(),
             tried: Vec::new(),
             since_action: 0,
-            informed: false,
-            rewarded: false,
+            best_reward: f64::NEG_INFINITY,
             attempts: Vec::new(),
             sims: 0,
             finished: None,
@@ -842,8 +841,8 @@ impl Agent {
             Sampler::Uniform => Source::Uniform,
         };
         let learnt = match self.cfg.prior_until_reward {
-            Some(_) if self.model.simulates() => self.rewarded,
-            _ => self.informed || self.model.simulates(),
+            Some(v) if self.model.simulates() => self.best_reward > v,
+            _ => self.best_reward > 0.0 || self.model.simulates(),
         };
         let use_policy = self.model.updates() && learnt && self.rng.random::<f64>() >= self.cfg.epsilon;
         if use_policy {
@@ -902,17 +901,12 @@ impl Agent {
             };
             let rule = StepRule { lr, max_step: self.cfg.max_step, natural: self.cfg.natural_gradient };
             self.policy.update(k, x, y, r, &rule);
-            if r > 0.0 {
-                self.informed = true;
-            }
         }
     }
 
     /// Every reward the model learns from or acts on passes here.
     fn note_reward(&mut self, r: f64) {
-        if self.cfg.prior_until_reward.is_some_and(|v| r > v) {
-            self.rewarded = true;
-        }
+        self.best_reward = self.best_reward.max(r);
     }
 
     fn prior_sample(&mut self, k: usize) -> AgentEvent {
