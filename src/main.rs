@@ -87,8 +87,13 @@ enum Command {
     /// file given with `--level` (its id is the file name without .json, as the experiment
     /// logs it).
     Replay {
-        #[arg(long, value_name = "CSV")]
-        placements: PathBuf,
+        /// Placements in the human schema (`SuccessPlace` is the recorded outcome).
+        #[arg(long, value_name = "CSV", required_unless_present = "runs")]
+        placements: Option<PathBuf>,
+        /// Model runs in the authors' schema instead (Trial,Idx,AttemptNum,TotalAttempts,...):
+        /// the recorded outcome of a placement is a success exactly when it ends a solved run.
+        #[arg(long, value_name = "CSV", conflicts_with = "placements")]
+        runs: Option<PathBuf>,
         /// A level file (.json, the authors' schema) whose rows to replay too: rows whose
         /// Trial is the file name without .json (`--level study/Mine.json` for Trial `Mine`).
         /// Repeatable; a file named like a built-in level or like another file is an error.
@@ -404,26 +409,35 @@ fn run(cli: &Cli) -> Result<(), String> {
             });
             out!("{doc}");
         }
-        Command::Replay { placements, levels, json, disagreements, skip_bad } => {
-            let (rep, unreadable) = replay_cmd(placements, levels, disagreements.as_deref(), *skip_bad, &cfg)?;
+        Command::Replay { placements, runs, levels, json, disagreements, skip_bad } => {
+            let input = match (placements, runs) {
+                (Some(p), _) => ReplayInput::Placements(p),
+                (None, Some(r)) => ReplayInput::Runs(r),
+                (None, None) => return Err("replay needs --placements or --runs".to_string()),
+            };
+            let (rep, unreadable) = replay_cmd(input, levels, disagreements.as_deref(), *skip_bad, &cfg)?;
             out!(
-                "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
+                "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8} {:>9} {:>8}",
                 "level",
                 "rows",
                 "agree",
                 "succ->succ",
                 "fail->fail",
-                "robust"
+                "robust",
+                "recorded",
+                "here"
             );
             let line = |name: &str, a: &vtools::replay::Agreement| -> Result<(), String> {
                 out!(
-                    "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8}",
+                    "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8} {:>9} {:>8}",
                     name,
                     a.total,
                     pct(a.rate()),
                     pct(a.success_rate()),
                     pct(a.fail_rate()),
-                    pct(a.robust_rate())
+                    pct(a.robust_rate()),
+                    pct(a.recorded_solved()),
+                    pct(a.ours_solved())
                 );
                 Ok(())
             };
@@ -439,6 +453,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                         (k.clone(), serde_json::json!({
                             "total": a.total, "agree": a.agree, "rate": a.rate(),
                             "success_rate": a.success_rate(), "fail_rate": a.fail_rate(), "robust_rate": a.robust_rate(),
+                            "recorded_solved": a.recorded_solved(), "ours_solved": a.ours_solved(),
                         }))
                     })
                     .collect();
@@ -448,6 +463,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                     serde_json::json!({
                         "total": o.total, "agree": o.agree, "rate": o.rate(), "success_rate": o.success_rate(),
                         "fail_rate": o.fail_rate(), "robust_rate": o.robust_rate(), "levels": levels,
+                        "recorded_solved": o.recorded_solved(), "ours_solved": o.ours_solved(),
                         "skipped": rep.skipped_count as u64 + unreadable, "unreadable": unreadable,
                     })
                 );
@@ -663,10 +679,43 @@ fn eval_cmd(
 /// Rows replayed per parallel batch (the reader streams; memory holds one batch).
 const REPLAY_CHUNK: usize = 4096;
 
+/// What `vtools replay` reads.
+enum ReplayInput<'a> {
+    /// Placements in the human schema.
+    Placements(&'a Path),
+    /// Model runs in the authors' schema (see `vtools::replay::run_placement`).
+    Runs(&'a Path),
+}
+
+/// The rows `vtools replay` reads, as recorded placements.
+enum ReplayRows {
+    Placements(data::PlacementReader<std::fs::File>),
+    Runs(data::ModelReader<std::fs::File>),
+}
+
+impl ReplayRows {
+    fn skipped(&self) -> &data::Skipped {
+        match self {
+            ReplayRows::Placements(r) => r.skipped(),
+            ReplayRows::Runs(r) => r.skipped(),
+        }
+    }
+}
+
+impl Iterator for ReplayRows {
+    type Item = Result<data::PlacementRow, data::DataError>;
+    fn next(&mut self) -> Option<Self::Item> {
+        match self {
+            ReplayRows::Placements(r) => r.next(),
+            ReplayRows::Runs(r) => r.next().map(|r| r.map(|r| vtools::replay::run_placement(&r))),
+        }
+    }
+}
+
 /// `vtools replay`: reads the placements a batch at a time, replays each batch and writes the
 /// disagreements as they come. Returns the report and how many unreadable rows were skipped.
 fn replay_cmd(
-    placements: &Path,
+    input: ReplayInput<'_>,
     level_files: &[String],
     disagreements: Option<&Path>,
     skip_bad: bool,
@@ -674,8 +723,16 @@ fn replay_cmd(
 ) -> Result<(vtools::replay::ReplayReport, u64), String> {
     use std::io::Write;
     use vtools::replay::{BadRows, Replayer};
-    let name = placements.display().to_string();
-    let mut rd = data::PlacementReader::open(placements).map_err(|e| e.to_string())?.skip_bad(skip_bad);
+    let (name, mut rd) = match input {
+        ReplayInput::Placements(p) => (
+            p.display().to_string(),
+            ReplayRows::Placements(data::PlacementReader::open(p).map_err(|e| e.to_string())?.skip_bad(skip_bad)),
+        ),
+        ReplayInput::Runs(p) => (
+            p.display().to_string(),
+            ReplayRows::Runs(data::ModelReader::open(p).map_err(|e| e.to_string())?.skip_bad(skip_bad)),
+        ),
+    };
     let mut replayer = Replayer::new(cfg, if skip_bad { BadRows::Skip } else { BadRows::Fail });
     for f in level_files {
         if !f.ends_with(".json") {

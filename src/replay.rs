@@ -3,7 +3,7 @@
 //! whose original outcome is robust to 1 px shifts.
 
 use crate::catalog;
-use crate::data::PlacementRow;
+use crate::data::{ModelRow, PlacementRow};
 use crate::level::Level;
 use crate::placement::PlacementChecker;
 use crate::simulate::{simulate_checked, Action, Outcome};
@@ -59,6 +59,35 @@ impl Agreement {
     }
     pub fn robust_rate(&self) -> Option<f64> {
         ratio(self.robust_agree, self.robust)
+    }
+    /// Share of rows that solved in the original engine.
+    pub fn recorded_solved(&self) -> Option<f64> {
+        ratio(self.successes, self.total)
+    }
+    /// Share of rows that solve here.
+    pub fn ours_solved(&self) -> Option<f64> {
+        ratio(self.success_agree + self.failures - self.fail_agree, self.total)
+    }
+}
+
+/// One placement of a model run (the authors' schema) as a recorded placement: the original
+/// engine solved it exactly when it is the last placement of a solved run (a run stops at its
+/// first success; `TotalAttempts` 11 marks a run whose placements all failed). Its `ID` is
+/// `run IDX`.
+pub fn run_placement(r: &ModelRow) -> PlacementRow {
+    PlacementRow {
+        line: r.line,
+        id: format!("run {}", r.idx),
+        trial: r.trial.clone(),
+        attempt: r.attempt,
+        tool: r.tool.clone(),
+        x: r.x,
+        y: r.y,
+        time_ms: 0.0,
+        success_trial: Some(r.total_attempts < crate::compare::UNSOLVED_TOTAL),
+        trial_order: None,
+        success_place: r.total_attempts < crate::compare::UNSOLVED_TOTAL && r.attempt == r.total_attempts - 1,
+        robust: None,
     }
 }
 

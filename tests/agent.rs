@@ -869,3 +869,32 @@ fn prior_until_reward_keeps_proposals_on_the_prior_until_a_reward_clears_it() {
     assert!(e.contains("prior_until_reward"), "{e}");
     assert_eq!(AgentConfig::from_json(r#"{"prior_until_reward": 0.3}"#).unwrap().prior_until_reward, Some(0.3));
 }
+
+#[test]
+fn n_sims_init_sets_the_simulations_of_each_initial_sample_only() {
+    let cfg = AgentConfig { n_sims_init: Some(1), max_attempts: 2, ..AgentConfig::default() };
+    let evs = events("Bridge", Model::Ssup, &cfg, 3);
+    // `sims` counts every simulation so far; the no-action baseline is the first.
+    let mut last = 1;
+    let (mut initial, mut later) = (0, 0);
+    for e in &evs {
+        match e {
+            AgentEvent::PriorSample { sims, .. } => {
+                assert_eq!(*sims, last + 1, "one simulation per initial sample");
+                last = *sims;
+                initial += 1;
+            }
+            AgentEvent::Proposal { sims, .. } | AgentEvent::Simulated { sims, .. } => {
+                assert_eq!(*sims, last + cfg.n_sims as u64, "proposals keep n_sims");
+                last = *sims;
+                later += 1;
+            }
+            _ => {}
+        }
+    }
+    assert_eq!(initial, 9, "3 initial samples per tool");
+    assert!(later > 0);
+    let bad = AgentConfig { n_sims_init: Some(0), ..AgentConfig::default() };
+    assert!(bad.validate().unwrap_err().to_string().contains("n_sims_init"));
+    assert_eq!(AgentConfig::from_json(r#"{"n_sims_init": 2}"#).unwrap().n_sims_init, Some(2));
+}

@@ -54,6 +54,33 @@ fn replay_skip_bad_leaves_out_and_reports_each_bad_row() {
 }
 
 #[test]
+fn replay_runs_reads_model_runs_with_the_last_placement_of_a_solved_run_as_its_success() {
+    // Run 0 misses (obj1 at 85, 252) and then solves (obj2 at 82, 416); run 1 misses 11 times
+    // (unsolved), the last of them at the solving spot: recorded as a failure, so it disagrees.
+    let mut csv = String::from("Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\n");
+    csv.push_str("Basic,0,0,2,obj1,85,252\nBasic,0,1,2,obj2,82,416\n");
+    for a in 0..10 {
+        csv.push_str(&format!("Basic,1,{a},11,obj1,85,252\n"));
+    }
+    csv.push_str("Basic,1,10,11,obj2,82,416\n");
+    let runs = temp_csv("runs.csv", &csv);
+    let dis = runs.with_file_name("runs-dis.csv");
+    let args = ["replay", "--runs", runs.to_str().unwrap(), "--json", "--disagreements", dis.to_str().unwrap()];
+    let (ok, out, err) = cli(&args);
+    assert!(ok, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!((v["total"].as_u64(), v["agree"].as_u64()), (Some(13), Some(12)), "{v}");
+    let share = |k: &str| v[k].as_f64().unwrap() * 13.0;
+    assert!((share("recorded_solved") - 1.0).abs() < 1e-9, "one recorded success: {v}");
+    assert!((share("ours_solved") - 2.0).abs() < 1e-9, "two successes here: {v}");
+    let d = std::fs::read_to_string(&dis).unwrap();
+    assert_eq!(d.lines().count(), 2, "{d}");
+    assert!(d.lines().nth(1).unwrap().contains("run 1,Basic,10,obj2,82,416,False,,True"), "{d}");
+    let (ok, _, err) = cli(&["replay", "--runs", runs.to_str().unwrap(), "--placements", runs.to_str().unwrap()]);
+    assert!(!ok && err.contains("cannot be used with"), "{err}");
+}
+
+#[test]
 fn run_prints_level_time_as_the_tick_it_is() {
     // Level time is a float sum of 0.1 s ticks: tick 87 sums to 8.700000000000001.
     let (ok, out, err) = cli(&["run", "Basic", "obj2", "82", "416"]);

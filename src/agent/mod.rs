@@ -115,6 +115,9 @@ pub struct AgentConfig {
     pub natural_gradient: bool,
     /// Prior samples per tool that initialise the policy.
     pub n_init_per_tool: usize,
+    /// Noisy simulations per initial prior sample; none: `n_sims`. Fewer make the choice
+    /// among the initial samples less sharp (the first placement is often the best of them).
+    pub n_sims_init: Option<usize>,
     /// Prior: x uniform over the object's x-extent widened by this on its left (px), and on
     /// its right too unless `prior_x_margin_right` is set.
     pub prior_x_margin: f64,
@@ -288,6 +291,7 @@ impl Default for AgentConfig {
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
+            n_sims_init: None,
             prior_x_margin: 20.0,
             prior_x_margin_right: Some(0.0),
             prior_x_tail_sd: 0.0,
@@ -339,6 +343,9 @@ impl AgentConfig {
         let bad = |m: &str| Err(AgentError::Config(m.to_string()));
         if self.n_sims == 0 {
             return bad("n_sims must be at least 1");
+        }
+        if self.n_sims_init == Some(0) {
+            return bad("n_sims_init must be at least 1");
         }
         if self.max_attempts == 0 || self.max_proposals == 0 || self.max_resample == 0 {
             return bad("max_attempts, max_proposals and max_resample must be at least 1");
@@ -861,10 +868,15 @@ impl Agent {
     /// Mean reward of `n_sims` noisy simulations of tool `k` at (x, y), and their paths
     /// (with `record_paths`).
     fn score(&mut self, k: usize, x: f64, y: f64) -> (f64, Paths) {
+        self.score_n(k, x, y, self.cfg.n_sims)
+    }
+
+    /// [`Self::score`] with `n` simulations.
+    fn score_n(&mut self, k: usize, x: f64, y: f64, n: usize) -> (f64, Paths) {
         let action = Action::new(self.tool_name(k), x, y);
         let mut total = 0.0;
         let mut paths = Vec::new();
-        for _ in 0..self.cfg.n_sims {
+        for _ in 0..n {
             let noise = NoiseRng {
                 sd_direction: self.cfg.sd_direction,
                 sd_elasticity: self.cfg.sd_elasticity,
@@ -883,7 +895,7 @@ impl Agent {
                 Err(_) => return (0.0, paths),
             }
         }
-        (total / self.cfg.n_sims as f64, paths)
+        (total / n as f64, paths)
     }
 
     fn clamp(&self) -> reward::Clamp {
@@ -911,9 +923,10 @@ impl Agent {
 
     fn prior_sample(&mut self, k: usize) -> AgentEvent {
         let (x, y) = self.sample_tool(k);
-        let (reward, paths) = self.score(k, x, y);
+        let n = self.cfg.n_sims_init.unwrap_or(self.cfg.n_sims);
+        let (reward, paths) = self.score_n(k, x, y, n);
         self.learn(k, x, y, reward, false);
-        self.remember(Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, Origin::Initial));
+        self.remember(Candidate::new(k, x, y, reward, n as f64, Origin::Initial));
         if self.init_done == self.cfg.n_init_per_tool * self.level.tools.len() {
             self.place_policy();
         }
