@@ -410,12 +410,12 @@ fn run(cli: &Cli) -> Result<(), String> {
             out!("{doc}");
         }
         Command::Replay { placements, runs, levels, json, disagreements, skip_bad } => {
-            let input = match (placements, runs) {
-                (Some(p), _) => ReplayInput::Placements(p),
-                (None, Some(r)) => ReplayInput::Runs(r),
+            let rows = match (placements, runs) {
+                (Some(p), _) => ReplayRows::Placements(data::PlacementReader::open(p).map_err(|e| e.to_string())?),
+                (None, Some(r)) => ReplayRows::Runs(data::ModelReader::open(r).map_err(|e| e.to_string())?),
                 (None, None) => return Err("replay needs --placements or --runs".to_string()),
             };
-            let (rep, unreadable) = replay_cmd(input, levels, disagreements.as_deref(), *skip_bad, &cfg)?;
+            let (rep, unreadable) = replay_cmd(rows, levels, disagreements.as_deref(), *skip_bad, &cfg)?;
             out!(
                 "{:<14} {:>6} {:>7} {:>9} {:>9} {:>8} {:>9} {:>8}",
                 "level",
@@ -679,21 +679,28 @@ fn eval_cmd(
 /// Rows replayed per parallel batch (the reader streams; memory holds one batch).
 const REPLAY_CHUNK: usize = 4096;
 
-/// What `vtools replay` reads.
-enum ReplayInput<'a> {
-    /// Placements in the human schema.
-    Placements(&'a Path),
-    /// Model runs in the authors' schema (see `vtools::replay::run_placement`).
-    Runs(&'a Path),
-}
-
-/// The rows `vtools replay` reads, as recorded placements.
+/// The rows `vtools replay` reads, as recorded placements: placements in the human schema,
+/// or model runs in the authors' schema (see `vtools::replay::run_placement`).
 enum ReplayRows {
     Placements(data::PlacementReader<std::fs::File>),
     Runs(data::ModelReader<std::fs::File>),
 }
 
 impl ReplayRows {
+    fn skip_bad(self, skip: bool) -> Self {
+        match self {
+            ReplayRows::Placements(r) => ReplayRows::Placements(r.skip_bad(skip)),
+            ReplayRows::Runs(r) => ReplayRows::Runs(r.skip_bad(skip)),
+        }
+    }
+
+    fn file(&self) -> &str {
+        match self {
+            ReplayRows::Placements(r) => r.file(),
+            ReplayRows::Runs(r) => r.file(),
+        }
+    }
+
     fn skipped(&self) -> &data::Skipped {
         match self {
             ReplayRows::Placements(r) => r.skipped(),
@@ -707,7 +714,18 @@ impl Iterator for ReplayRows {
     fn next(&mut self) -> Option<Self::Item> {
         match self {
             ReplayRows::Placements(r) => r.next(),
-            ReplayRows::Runs(r) => r.next().map(|r| r.map(|r| vtools::replay::run_placement(&r))),
+            ReplayRows::Runs(rd) => rd.next().map(|r| {
+                let r = r?;
+                vtools::replay::run_placement(&r).ok_or_else(|| data::DataError {
+                    file: rd.file().to_string(),
+                    line: r.line,
+                    message: format!(
+                        "TotalAttempts {} is outside 1..={}",
+                        r.total_attempts,
+                        vtools::compare::UNSOLVED_TOTAL
+                    ),
+                })
+            }),
         }
     }
 }
@@ -715,7 +733,7 @@ impl Iterator for ReplayRows {
 /// `vtools replay`: reads the placements a batch at a time, replays each batch and writes the
 /// disagreements as they come. Returns the report and how many unreadable rows were skipped.
 fn replay_cmd(
-    input: ReplayInput<'_>,
+    rows: ReplayRows,
     level_files: &[String],
     disagreements: Option<&Path>,
     skip_bad: bool,
@@ -723,16 +741,8 @@ fn replay_cmd(
 ) -> Result<(vtools::replay::ReplayReport, u64), String> {
     use std::io::Write;
     use vtools::replay::{BadRows, Replayer};
-    let (name, mut rd) = match input {
-        ReplayInput::Placements(p) => (
-            p.display().to_string(),
-            ReplayRows::Placements(data::PlacementReader::open(p).map_err(|e| e.to_string())?.skip_bad(skip_bad)),
-        ),
-        ReplayInput::Runs(p) => (
-            p.display().to_string(),
-            ReplayRows::Runs(data::ModelReader::open(p).map_err(|e| e.to_string())?.skip_bad(skip_bad)),
-        ),
-    };
+    let mut rd = rows.skip_bad(skip_bad);
+    let name = rd.file().to_string();
     let mut replayer = Replayer::new(cfg, if skip_bad { BadRows::Skip } else { BadRows::Fail });
     for f in level_files {
         if !f.ends_with(".json") {

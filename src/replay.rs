@@ -73,9 +73,14 @@ impl Agreement {
 /// One placement of a model run (the authors' schema) as a recorded placement: the original
 /// engine solved it exactly when it is the last placement of a solved run (a run stops at its
 /// first success; `TotalAttempts` 11 marks a run whose placements all failed). Its `ID` is
-/// `run IDX`.
-pub fn run_placement(r: &ModelRow) -> PlacementRow {
-    PlacementRow {
+/// `run IDX`. `None` when `TotalAttempts` is outside 1..=11 (as `compare` refuses it).
+pub fn run_placement(r: &ModelRow) -> Option<PlacementRow> {
+    use crate::compare::UNSOLVED_TOTAL;
+    if !(1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
+        return None;
+    }
+    let solved = r.total_attempts < UNSOLVED_TOTAL;
+    Some(PlacementRow {
         line: r.line,
         id: format!("run {}", r.idx),
         trial: r.trial.clone(),
@@ -84,11 +89,11 @@ pub fn run_placement(r: &ModelRow) -> PlacementRow {
         x: r.x,
         y: r.y,
         time_ms: 0.0,
-        success_trial: Some(r.total_attempts < crate::compare::UNSOLVED_TOTAL),
+        success_trial: Some(solved),
         trial_order: None,
-        success_place: r.total_attempts < crate::compare::UNSOLVED_TOTAL && r.attempt == r.total_attempts - 1,
+        success_place: solved && r.attempt == r.total_attempts - 1,
         robust: None,
-    }
+    })
 }
 
 #[derive(Clone, Debug, Serialize)]

@@ -78,6 +78,17 @@ fn replay_runs_reads_model_runs_with_the_last_placement_of_a_solved_run_as_its_s
     assert!(d.lines().nth(1).unwrap().contains("run 1,Basic,10,obj2,82,416,False,,True"), "{d}");
     let (ok, _, err) = cli(&["replay", "--runs", runs.to_str().unwrap(), "--placements", runs.to_str().unwrap()]);
     assert!(!ok && err.contains("cannot be used with"), "{err}");
+    // A TotalAttempts no run can have is refused with its line, as `compare` refuses it.
+    let bad = temp_csv(
+        "runs-bad.csv",
+        "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\nBasic,0,0,1,obj2,82,416\nBasic,1,0,12,obj1,85,252\n",
+    );
+    let (ok, _, err) = cli(&["replay", "--runs", bad.to_str().unwrap()]);
+    assert!(!ok, "{err}");
+    assert!(
+        err.contains("runs-bad.csv") && err.contains("line 3") && err.contains("TotalAttempts 12 is outside 1..=11"),
+        "{err}"
+    );
 }
 
 #[test]
