@@ -13,9 +13,13 @@
 //!   floor or under an object; uniform and policy samples almost never are);
 //! - `same_spot_second`: among runs with a second placement, the share whose second placement
 //!   takes the first one's position with another tool;
-//! - `first_tools`: share of first placements per tool name.
+//! - `first_tools`: share of first placements per tool name;
+//! - `repeat_after_spot`: among the repeats, the share whose placement just before took their
+//!   spot with another tool (a tool tried at a spot coming back after another tool failed
+//!   there; 0 on a level without repeats).
 //!
-//! Pooled over levels: the share of repeats among all placements (`repeat_pooled`) and the
+//! Pooled over levels: the share of repeats among all placements (`repeat_pooled`), the share
+//! of repeats right after another tool at their spot (`repeat_after_spot_pooled`) and the
 //! mean over levels of `attempts`.
 
 use crate::compare::{pearson, rmse, ATTEMPT_CAP, CURVE_LEN, UNSOLVED_TOTAL};
@@ -38,14 +42,27 @@ pub struct LevelPrint {
     pub whole_y_first: f64,
     pub same_spot_second: f64,
     pub first_tools: BTreeMap<String, f64>,
+    pub repeat_after_spot: f64,
     /// Counts behind the pooled shares.
     #[serde(skip)]
     repeats: usize,
+    #[serde(skip)]
+    repeats_after_spot: usize,
 }
 
 /// The scalar statistics compared across levels, by name.
-pub const SCALARS: [&str; 9] =
-    ["solve", "first", "attempts", "repeat", "repeat_runs", "whole_y", "whole_y_first", "same_spot_second", "curve"];
+pub const SCALARS: [&str; 10] = [
+    "solve",
+    "first",
+    "attempts",
+    "repeat",
+    "repeat_runs",
+    "repeat_after_spot",
+    "whole_y",
+    "whole_y_first",
+    "same_spot_second",
+    "curve",
+];
 
 impl LevelPrint {
     fn scalar(&self, name: &str) -> f64 {
@@ -55,6 +72,7 @@ impl LevelPrint {
             "attempts" => self.attempts,
             "repeat" => self.repeat,
             "repeat_runs" => self.repeat_runs,
+            "repeat_after_spot" => self.repeat_after_spot,
             "whole_y" => self.whole_y,
             "whole_y_first" => self.whole_y_first,
             "same_spot_second" => self.same_spot_second,
@@ -81,6 +99,9 @@ struct RunState {
     placements: usize,
     whole: usize,
     seen: HashSet<(String, u64, u64)>,
+    /// Every placement as (AttemptNum, file order, tool, x bits, y bits), for what comes
+    /// before a repeat.
+    order: Vec<(i64, u64, String, u64, u64)>,
     first: Option<Pick>,
     second: Option<Pick>,
 }
@@ -90,6 +111,7 @@ impl RunState {
         self.placements += 1;
         self.whole += (r.y == r.y.trunc()) as usize;
         let key = (r.tool.clone(), r.x.to_bits(), r.y.to_bits());
+        self.order.push((r.attempt, seq, key.0.clone(), key.1, key.2));
         self.seen.insert(key);
         let p = Pick { attempt: r.attempt, seq, tool: r.tool.clone(), x: r.x, y: r.y, total: r.total_attempts };
         let before = |a: &Pick, b: &Option<Pick>| b.as_ref().is_none_or(|b| (a.attempt, a.seq) < (b.attempt, b.seq));
@@ -112,6 +134,7 @@ struct LevelSums {
     placements: usize,
     repeats: usize,
     repeat_runs: usize,
+    repeats_after_spot: usize,
     whole: usize,
     whole_first: usize,
     second: usize,
@@ -120,7 +143,14 @@ struct LevelSums {
 }
 
 impl LevelSums {
-    fn add(&mut self, run: RunState) {
+    fn add(&mut self, mut run: RunState) {
+        run.order.sort_by_key(|p| (p.0, p.1));
+        for (t, p) in run.order.iter().enumerate().skip(1) {
+            let q = &run.order[t - 1];
+            if run.order[..t].iter().any(|e| e.2 == p.2 && (e.3, e.4) == (p.3, p.4)) {
+                self.repeats_after_spot += ((q.3, q.4) == (p.3, p.4) && q.2 != p.2) as usize;
+            }
+        }
         let Some(a) = run.first else { return };
         // The first placement's TotalAttempts, as the paper's statistics read it.
         let total = a.total;
@@ -162,7 +192,9 @@ impl LevelSums {
             whole_y_first: self.whole_first as f64 / n,
             same_spot_second: share(self.same_spot, self.second),
             first_tools: self.tools.into_iter().map(|(t, k)| (t, k as f64 / n)).collect(),
+            repeat_after_spot: share(self.repeats_after_spot, self.repeats),
             repeats: self.repeats,
+            repeats_after_spot: self.repeats_after_spot,
         }
     }
 }
@@ -303,6 +335,8 @@ pub struct ModelComparison {
     pub fits: BTreeMap<String, StatFit>,
     /// Share of repeats among all placements of the compared levels: model, reference.
     pub repeat_pooled: [f64; 2],
+    /// Share of those repeats that come right after another tool at their spot.
+    pub repeat_after_spot_pooled: [f64; 2],
     /// Levels in one file only.
     pub model_only: Vec<String>,
     pub reference_only: Vec<String>,
@@ -340,16 +374,18 @@ pub fn compare_prints(a: BTreeMap<String, LevelPrint>, b: BTreeMap<String, Level
         }
     }
     fits.insert("first_tools".to_string(), StatFit::new(&xs, &ys));
+    let ratio = |k: usize, d: usize| if d == 0 { 0.0 } else { k as f64 / d as f64 };
     let pooled = |i: usize| {
         let (rep, pl) = levels.values().fold((0, 0), |(r, p), l| (r + l[i].repeats, p + l[i].placements));
-        if pl == 0 {
-            0.0
-        } else {
-            rep as f64 / pl as f64
-        }
+        ratio(rep, pl)
+    };
+    let after_spot = |i: usize| {
+        let (a, rep) = levels.values().fold((0, 0), |(a, r), l| (a + l[i].repeats_after_spot, r + l[i].repeats));
+        ratio(a, rep)
     };
     ModelComparison {
         repeat_pooled: [pooled(0), pooled(1)],
+        repeat_after_spot_pooled: [after_spot(0), after_spot(1)],
         model_only: a.keys().filter(|k| !b.contains_key(*k)).cloned().collect(),
         reference_only: b.keys().filter(|k| !a.contains_key(*k)).cloned().collect(),
         levels,

@@ -945,6 +945,11 @@ fn compare_models_cmd(model: &Path, reference: &Path, plot: Option<&Path>, json:
         );
     }
     out!("repeats among all placements: {:.3} / {:.3}", cmp.repeat_pooled[0], cmp.repeat_pooled[1]);
+    out!(
+        "repeats right after another tool at their spot: {:.3} / {:.3}",
+        cmp.repeat_after_spot_pooled[0],
+        cmp.repeat_after_spot_pooled[1]
+    );
     if let Some(dir) = plot {
         let p = vtools::plots::write_fingerprint(&cmp, dir).map_err(|e| e.to_string())?;
         eprintln!("compare: wrote {}", p.display());

@@ -40,9 +40,26 @@ fn hand_computed_fingerprint() {
     assert!(close(a.whole_y, 14.0 / 15.0, 1e-12) && close(a.whole_y_first, 2.0 / 3.0, 1e-12));
     // Runs with a second placement: 0 and 1; only run 0 stays on the spot with another tool.
     assert!(close(a.same_spot_second, 0.5, 1e-12));
+    // The one repeat comes right after obj2 at its spot.
+    assert!(close(a.repeat_after_spot, 1.0, 1e-12));
     let tools: Vec<(&str, f64)> = a.first_tools.iter().map(|(k, v)| (k.as_str(), *v)).collect();
     assert_eq!(tools.len(), 3);
     assert!(tools.iter().all(|(_, v)| close(*v, 1.0 / 3.0, 1e-12)), "{tools:?}");
+}
+
+#[test]
+fn repeats_are_told_apart_by_what_comes_just_before_them() {
+    // Rows out of order within the run. By AttemptNum: obj1@(1,1), obj1@(2,2), obj1@(1,1)
+    // (a repeat after another spot), obj2@(1,1), obj1@(1,1) (a repeat after another tool at
+    // its spot), obj2@(1,1) (a repeat after another tool at its spot).
+    let mut t = String::from(HEADER);
+    t += "B,0,3,11,obj2,1.0,1.0\nB,0,0,11,obj1,1.0,1.0\nB,0,2,11,obj1,1.0,1.0\nB,0,1,11,obj1,2.0,2.0\n";
+    t += "B,0,4,11,obj1,1.0,1.0\nB,0,5,11,obj2,1.0,1.0\n";
+    let b = &fingerprint(&rows(&t))["B"];
+    assert!(close(b.repeat, 3.0 / 6.0, 1e-12), "{}", b.repeat);
+    assert!(close(b.repeat_after_spot, 2.0 / 3.0, 1e-12), "{}", b.repeat_after_spot);
+    let c = compare_models(&rows(&t), &rows(&t));
+    assert!(close(c.repeat_after_spot_pooled[0], 2.0 / 3.0, 1e-12));
 }
 
 #[test]
@@ -137,6 +154,12 @@ fn the_authors_runs_as_the_issue_measured_them() {
     };
     assert!(close(pooled("ablations_pri_mem.csv"), 0.360, 0.0005));
     assert!(close(pooled("ablations_phys_mem.csv"), 0.198, 0.0005));
+    // Their repeats nearly always come right after another tool at their spot (full model
+    // 3,084 of 3,619): a tried tool comes back once another tool has failed where it was.
+    assert!(close(c.repeat_after_spot_pooled[0], 3084.0 / 3619.0, 1e-12), "{:?}", c.repeat_after_spot_pooled);
+    let after = |n: &str| compare_models(&authors(n), &authors(n)).repeat_after_spot_pooled[0];
+    assert!(close(after("ablations_pri_mem.csv"), 0.923, 0.0005));
+    assert!(close(after("ablations_phys_mem.csv"), 0.866, 0.0005));
     // Whole-number y of first placements: Bridge, SeeSaw, Table_A.
     for (f, want) in [(&full, [0.82, 0.74, 0.60]), (&nosim, [0.77, 0.73, 0.56]), (&noupd, [0.46, 0.40, 0.33])] {
         for (lv, w) in ["Bridge", "SeeSaw", "Table_A"].iter().zip(want) {
@@ -178,9 +201,20 @@ fn cli_reference_table_json_and_plot() {
     let row = out.lines().find(|l| l.starts_with("Falling_A")).unwrap();
     assert!(row.contains("0.29/0.98"), "{row}");
     assert!(out.contains("repeats among all placements: 0.000 / 0.162"), "{out}");
+    assert!(out.contains("repeats right after another tool at their spot: 0.000 / 0.852"), "{out}");
     let v: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
     assert_eq!(v["levels"].as_object().unwrap().len(), 20);
-    for k in ["solve", "first", "attempts", "curve", "repeat", "whole_y_first", "first_tools", "same_spot_second"] {
+    for k in [
+        "solve",
+        "first",
+        "attempts",
+        "curve",
+        "repeat",
+        "repeat_after_spot",
+        "whole_y_first",
+        "first_tools",
+        "same_spot_second",
+    ] {
         assert!(v["fits"][k]["rmse"].is_number(), "{k}");
     }
     assert!(close(v["fits"]["first"]["reference_mean"].as_f64().unwrap(), 0.422, 0.0005));
