@@ -898,3 +898,82 @@ fn n_sims_init_sets_the_simulations_of_each_initial_sample_only() {
     assert!(bad.validate().unwrap_err().to_string().contains("n_sims_init"));
     assert_eq!(AgentConfig::from_json(r#"{"n_sims_init": 2}"#).unwrap().n_sims_init, Some(2));
 }
+
+/// After a failure the other tools are imagined at its spot; a tool already tried there gets
+/// the new imagining as its value with `reimagine_replaces` (its failure forgotten), pooled
+/// with its earlier simulations and its failure otherwise.
+#[test]
+fn reimagining_a_tried_action_replaces_its_value_only_when_asked() {
+    let mut seen = [0, 0];
+    for (i, replace) in [false, true].into_iter().enumerate() {
+        let cfg = AgentConfig { reimagine_replaces: replace, ..AgentConfig::default() };
+        for seed in 0..8 {
+            let mut a = Agent::new(catalog::load("Chaining").unwrap(), Model::Ssup, cfg.clone(), seed).unwrap();
+            let mut tried: Vec<(String, f64, f64)> = Vec::new();
+            loop {
+                let e = a.step();
+                match &e {
+                    AgentEvent::Action { tool, x, y, .. } => tried.push((tool.clone(), *x, *y)),
+                    AgentEvent::Simulated { tool, x, y, reward, .. } if tried.contains(&(tool.clone(), *x, *y)) => {
+                        let v = a.memory_value(tool, *x, *y).expect("a tried action stays in memory");
+                        if replace {
+                            assert_eq!(v, *reward, "seed {seed}: the new imagining is the value");
+                        } else if *reward > 0.0 {
+                            // Pooled with its failure (0, weight 8) and earlier simulations.
+                            assert_ne!(v, *reward, "seed {seed}: the value pools, it is not replaced");
+                        }
+                        seen[i] += 1;
+                    }
+                    _ => {}
+                }
+                if e.is_terminal() {
+                    break;
+                }
+            }
+        }
+    }
+    assert!(seen[0] > 0 && seen[1] > 0, "tried actions re-imagined: {seen:?}");
+    assert!(AgentConfig::from_json(r#"{"reimagine_replaces": true}"#).unwrap().reimagine_replaces);
+}
+
+/// With `counterfactual_real_weight`, another tool imagined at a failed spot is valued at its
+/// simulations pooled with the failure's real reward, that weight against `n_sims`.
+#[test]
+fn counterfactuals_pool_with_the_real_reward_of_their_spot() {
+    let cfg = AgentConfig { counterfactual_real_weight: 8.0, ..AgentConfig::default() };
+    let n = cfg.n_sims as f64;
+    let mut checked = 0;
+    for seed in 0..4 {
+        let mut a = Agent::new(catalog::load("Catapult").unwrap(), Model::Ssup, cfg.clone(), seed).unwrap();
+        let mut scored: Vec<(String, f64, f64)> = Vec::new();
+        let mut real = f64::NAN;
+        loop {
+            let e = a.step();
+            match &e {
+                AgentEvent::Action { tool, x, y, reward, .. } => {
+                    real = *reward;
+                    scored.push((tool.clone(), *x, *y));
+                }
+                AgentEvent::Simulated { tool, x, y, reward, .. } => {
+                    let key = (tool.clone(), *x, *y);
+                    if !scored.contains(&key) {
+                        let want = (reward * n + real * 8.0) / (n + 8.0);
+                        assert_eq!(a.memory_value(tool, *x, *y), Some(want), "seed {seed}");
+                        checked += 1;
+                    }
+                    scored.push(key);
+                }
+                AgentEvent::PriorSample { tool, x, y, .. } | AgentEvent::Proposal { tool, x, y, .. } => {
+                    scored.push((tool.clone(), *x, *y))
+                }
+                _ => {}
+            }
+            if e.is_terminal() {
+                break;
+            }
+        }
+    }
+    assert!(checked >= 4, "{checked} counterfactuals checked");
+    let bad = AgentConfig { counterfactual_real_weight: -1.0, ..AgentConfig::default() };
+    assert!(bad.validate().unwrap_err().to_string().contains("counterfactual_real_weight"));
+}

@@ -108,6 +108,16 @@ pub struct AgentConfig {
     /// With a value, a failed real attempt enters the memory (`replace`, `average`) with this
     /// value instead of its reward (e.g. 0: a failure counts as no success at all).
     pub failure_value: Option<f64>,
+    /// A counterfactual imagining (another tool at the spot of a failed attempt) of an
+    /// action already in memory replaces its value, a real failure included, instead of
+    /// pooling with it: a tool tried at a spot comes back once another tool fails there
+    /// (the authors' runs: 2,340 of their 3,619 exact repeats come two placements after the
+    /// original, with the other tool at the same spot in between).
+    pub reimagine_replaces: bool,
+    /// A counterfactual's value pools its simulations with the real reward of the failed
+    /// attempt at its spot, weighted as this many simulations (0: simulations only): another
+    /// tool where the world just failed is believed less than imagination alone says.
+    pub counterfactual_real_weight: f64,
     /// Largest change of a log-sd in one update.
     pub max_step: f64,
     /// Precondition the Gaussian part of the REINFORCE step by the inverse Fisher
@@ -288,6 +298,8 @@ impl Default for AgentConfig {
             exclude_last: true,
             ties_to_latest: true,
             failure_value: Some(0.0),
+            reimagine_replaces: false,
+            counterfactual_real_weight: 0.0,
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
@@ -361,6 +373,9 @@ impl AgentConfig {
         }
         if self.prior_until_reward.is_some_and(|v| !v.is_finite()) {
             return bad("prior_until_reward must be finite");
+        }
+        if !(self.counterfactual_real_weight.is_finite() && self.counterfactual_real_weight >= 0.0) {
+            return bad("counterfactual_real_weight must be finite and >= 0");
         }
         if !(self.real_weight.is_finite() && self.real_weight > 0.0) {
             return bad("real_weight must be finite and positive");
@@ -628,6 +643,8 @@ pub struct Agent {
     /// counterfactual.
     tried: Vec<(usize, f64, f64)>,
     since_action: usize,
+    /// The reward of the last real attempt (counterfactuals at its spot pool with it).
+    last_real: f64,
     /// The highest reward learnt from or acted on so far (-inf before any). Until it is
     /// positive the no-sim model, which has no imagined rewards to start from, proposes from
     /// the prior; with `prior_until_reward`, every model that imagines does until it exceeds
@@ -710,6 +727,7 @@ impl Agent {
             candidates: Vec::new(),
             tried: Vec::new(),
             since_action: 0,
+            last_real: 0.0,
             best_reward: f64::NEG_INFINITY,
             attempts: Vec::new(),
             sims: 0,
@@ -743,6 +761,12 @@ impl Agent {
     /// mean and sds (px), in the level's tool order.
     pub fn policy_state(&self) -> PolicyState {
         self.policy.state(&self.level.tool_names())
+    }
+
+    /// The memory's current value of tool `tool` at (x, y), if that action is in memory.
+    pub fn memory_value(&self, tool: &str, x: f64, y: f64) -> Option<f64> {
+        let k = self.level.tools.iter().position(|t| t.name == tool)?;
+        self.candidates.iter().find(|c| c.is(k, x, y)).map(|c| c.reward)
     }
 
     /// d_min of the run without a tool, the reward's normaliser.
@@ -1054,6 +1078,7 @@ impl Agent {
         let repeat = self.was_tried(c.tool, c.x, c.y);
         self.attempts.push(Attempt { tool: tool.clone(), x: c.x, y: c.y, solved: m.solved, origin: c.origin });
         self.since_action = 0;
+        self.last_real = reward;
         let remembered = if m.solved { reward } else { self.cfg.failure_value.unwrap_or(reward) };
         self.observe(&c, remembered);
         self.tried.push((c.tool, c.x, c.y));
@@ -1112,7 +1137,16 @@ impl Agent {
     fn imagine(&mut self, k: usize, x: f64, y: f64) -> AgentEvent {
         let (reward, paths) = self.score(k, x, y);
         self.learn(k, x, y, reward, true);
-        self.remember(Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, Origin::Counterfactual));
+        let mut c = Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, Origin::Counterfactual);
+        if self.cfg.counterfactual_real_weight > 0.0 {
+            c.pool(self.last_real, self.cfg.counterfactual_real_weight);
+        }
+        match self.candidates.iter_mut().find(|o| o.is(k, x, y)) {
+            Some(o) if self.cfg.reimagine_replaces && self.cfg.memory != MemoryRule::Forget => {
+                (o.reward, o.weight) = (c.reward, c.weight)
+            }
+            _ => self.remember(c),
+        }
         AgentEvent::Simulated { tool: self.tool_name(k), x, y, reward, sims: self.sims, paths }
     }
 }
