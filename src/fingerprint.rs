@@ -92,6 +92,14 @@ struct Pick {
     total: i64,
 }
 
+/// A placement of a run: its (AttemptNum, file order), tool and spot (x, y bits).
+#[derive(Clone, Debug)]
+struct Placed {
+    at: (i64, u64),
+    tool: String,
+    spot: (u64, u64),
+}
+
 /// One run while its rows stream by: counts, its distinct placements (for repeats; bounded by
 /// the run's length) and its first two placements. Rows may come in any order within the run.
 #[derive(Clone, Debug, Default)]
@@ -99,9 +107,8 @@ struct RunState {
     placements: usize,
     whole: usize,
     seen: HashSet<(String, u64, u64)>,
-    /// Every placement as (AttemptNum, file order, tool, x bits, y bits), for what comes
-    /// before a repeat.
-    order: Vec<(i64, u64, String, u64, u64)>,
+    /// Every placement, for what comes before a repeat.
+    order: Vec<Placed>,
     first: Option<Pick>,
     second: Option<Pick>,
 }
@@ -111,7 +118,7 @@ impl RunState {
         self.placements += 1;
         self.whole += (r.y == r.y.trunc()) as usize;
         let key = (r.tool.clone(), r.x.to_bits(), r.y.to_bits());
-        self.order.push((r.attempt, seq, key.0.clone(), key.1, key.2));
+        self.order.push(Placed { at: (r.attempt, seq), tool: key.0.clone(), spot: (key.1, key.2) });
         self.seen.insert(key);
         let p = Pick { attempt: r.attempt, seq, tool: r.tool.clone(), x: r.x, y: r.y, total: r.total_attempts };
         let before = |a: &Pick, b: &Option<Pick>| b.as_ref().is_none_or(|b| (a.attempt, a.seq) < (b.attempt, b.seq));
@@ -144,11 +151,11 @@ struct LevelSums {
 
 impl LevelSums {
     fn add(&mut self, mut run: RunState) {
-        run.order.sort_by_key(|p| (p.0, p.1));
+        run.order.sort_by_key(|p| p.at);
         for (t, p) in run.order.iter().enumerate().skip(1) {
-            let q = &run.order[t - 1];
-            if run.order[..t].iter().any(|e| e.2 == p.2 && (e.3, e.4) == (p.3, p.4)) {
-                self.repeats_after_spot += ((q.3, q.4) == (p.3, p.4) && q.2 != p.2) as usize;
+            let just_before = &run.order[t - 1];
+            if run.order[..t].iter().any(|e| e.tool == p.tool && e.spot == p.spot) {
+                self.repeats_after_spot += (just_before.spot == p.spot && just_before.tool != p.tool) as usize;
             }
         }
         let Some(a) = run.first else { return };
