@@ -34,12 +34,44 @@ pub const ATTEMPT_CAP: i64 = 10;
 /// Cumulative solution curves run over placements 1..=CURVE_LEN.
 pub const CURVE_LEN: usize = 10;
 
+/// A model row whose `TotalAttempts` is outside 1..=[`UNSOLVED_TOTAL`]: every reader of
+/// model runs (comparison, fingerprint, replay) refuses it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{file}: line {line}: {}", self.reason())]
+pub struct BadTotalAttempts {
+    pub file: String,
+    pub line: u64,
+    pub value: i64,
+}
+
+impl BadTotalAttempts {
+    /// Checks `r`'s `TotalAttempts`; `file` names the source in the error.
+    pub fn check(file: &str, r: &ModelRow) -> Result<(), BadTotalAttempts> {
+        if (1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
+            Ok(())
+        } else {
+            Err(BadTotalAttempts { file: file.to_string(), line: r.line, value: r.total_attempts })
+        }
+    }
+
+    fn reason(&self) -> String {
+        format!("TotalAttempts {} is outside 1..={UNSOLVED_TOTAL}", self.value)
+    }
+}
+
+impl From<BadTotalAttempts> for DataError {
+    fn from(e: BadTotalAttempts) -> DataError {
+        let message = e.reason();
+        DataError { file: e.file, line: e.line, message }
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum CompareError {
     #[error(transparent)]
     Data(#[from] DataError),
-    #[error("{file}: line {line}: TotalAttempts {value} is outside 1..={UNSOLVED_TOTAL}")]
-    BadTotalAttempts { file: String, line: u64, value: i64 },
+    #[error(transparent)]
+    BadTotalAttempts(#[from] BadTotalAttempts),
     #[error("no level is in both files (humans: {humans:?}; model: {model:?})")]
     NoCommonLevels { humans: Vec<String>, model: Vec<String> },
 }
@@ -201,13 +233,7 @@ pub struct ModelUnitsBuilder {
 impl ModelUnitsBuilder {
     /// Adds a row; `file` names the source in errors.
     pub fn add(&mut self, file: &str, r: &ModelRow) -> Result<(), CompareError> {
-        if !(1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
-            return Err(CompareError::BadTotalAttempts {
-                file: file.to_string(),
-                line: r.line,
-                value: r.total_attempts,
-            });
-        }
+        BadTotalAttempts::check(file, r)?;
         let runs = match self.runs.get_mut(&r.trial) {
             Some(x) => x,
             None => self.runs.entry(r.trial.clone()).or_default(),

@@ -22,7 +22,7 @@
 //! of repeats right after another tool at their spot (`repeat_after_spot_pooled`) and the
 //! mean over levels of `attempts`.
 
-use crate::compare::{pearson, rmse, ATTEMPT_CAP, CURVE_LEN, UNSOLVED_TOTAL};
+use crate::compare::{pearson, rmse, BadTotalAttempts, ATTEMPT_CAP, CURVE_LEN, UNSOLVED_TOTAL};
 use crate::data::ModelRow;
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
@@ -100,26 +100,25 @@ struct Placed {
     spot: (u64, u64),
 }
 
-/// One run while its rows stream by: counts, its distinct placements (for repeats; bounded by
-/// the run's length) and its first two placements. Rows may come in any order within the run.
+/// One run while its rows stream by: its placements (for repeats and what comes before them;
+/// bounded by the run's length), how many lie at a whole-number y, and its first two
+/// placements. Rows may come in any order within the run.
 #[derive(Clone, Debug, Default)]
 struct RunState {
-    placements: usize,
     whole: usize,
-    seen: HashSet<(String, u64, u64)>,
-    /// Every placement, for what comes before a repeat.
-    order: Vec<Placed>,
+    placements: Vec<Placed>,
     first: Option<Pick>,
     second: Option<Pick>,
 }
 
 impl RunState {
     fn add(&mut self, r: &ModelRow, seq: u64) {
-        self.placements += 1;
         self.whole += (r.y == r.y.trunc()) as usize;
-        let key = (r.tool.clone(), r.x.to_bits(), r.y.to_bits());
-        self.order.push(Placed { at: (r.attempt, seq), tool: key.0.clone(), spot: (key.1, key.2) });
-        self.seen.insert(key);
+        self.placements.push(Placed {
+            at: (r.attempt, seq),
+            tool: r.tool.clone(),
+            spot: (r.x.to_bits(), r.y.to_bits()),
+        });
         let p = Pick { attempt: r.attempt, seq, tool: r.tool.clone(), x: r.x, y: r.y, total: r.total_attempts };
         let before = |a: &Pick, b: &Option<Pick>| b.as_ref().is_none_or(|b| (a.attempt, a.seq) < (b.attempt, b.seq));
         if before(&p, &self.first) {
@@ -151,13 +150,6 @@ struct LevelSums {
 
 impl LevelSums {
     fn add(&mut self, mut run: RunState) {
-        run.order.sort_by_key(|p| p.at);
-        for (t, p) in run.order.iter().enumerate().skip(1) {
-            let just_before = &run.order[t - 1];
-            if run.order[..t].iter().any(|e| e.tool == p.tool && e.spot == p.spot) {
-                self.repeats_after_spot += (just_before.spot == p.spot && just_before.tool != p.tool) as usize;
-            }
-        }
         let Some(a) = run.first else { return };
         // The first placement's TotalAttempts, as the paper's statistics read it.
         let total = a.total;
@@ -170,8 +162,18 @@ impl LevelSums {
         }
         self.first += (total == 1) as usize;
         self.attempts += total.clamp(0, ATTEMPT_CAP) as f64;
-        let repeats = run.placements - run.seen.len();
-        self.placements += run.placements;
+        // A repeat is a placement equal (tool, x, y) to an earlier one of the run.
+        run.placements.sort_by_key(|p| p.at);
+        let mut seen = HashSet::new();
+        let mut repeats = 0;
+        for (t, p) in run.placements.iter().enumerate() {
+            if !seen.insert((&p.tool, p.spot)) {
+                repeats += 1;
+                let just_before = &run.placements[t - 1];
+                self.repeats_after_spot += (just_before.spot == p.spot && just_before.tool != p.tool) as usize;
+            }
+        }
+        self.placements += run.placements.len();
         self.repeats += repeats;
         self.repeat_runs += (repeats > 0) as usize;
         self.whole += run.whole;
@@ -224,8 +226,8 @@ pub fn fingerprint(rows: &[ModelRow]) -> BTreeMap<String, LevelPrint> {
 /// Why [`Fingerprinter::add`] refused a row.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FingerprintError {
-    #[error("{file}: line {line}: TotalAttempts {value} is outside 1..={UNSOLVED_TOTAL}")]
-    BadTotalAttempts { file: String, line: u64, value: i64 },
+    #[error(transparent)]
+    BadTotalAttempts(#[from] BadTotalAttempts),
     /// A run's rows are not together (every file `vtools eval` and the authors wrote has them
     /// together); [`fingerprint`] on the rows in memory handles it.
     #[error("{file}: line {line}: run {idx} of {trial} continues after other runs' rows")]
@@ -233,7 +235,7 @@ pub enum FingerprintError {
 }
 
 /// [`fingerprint`] a row at a time, for a file whose runs' rows are together: only the open
-/// run's state is kept (its distinct placements), each finished run is added to its level's
+/// run's state is kept (its placements), each finished run is added to its level's
 /// sums, and the finished runs' Idx values, kept per level as ranges, detect a run that comes
 /// back ([`FingerprintError::RunSplit`]). Files write a level's runs in Idx order, so the
 /// ranges are one or a few per level and memory does not grow with the file; in the worst case
@@ -281,10 +283,7 @@ impl Fingerprinter {
     }
 
     pub fn add(&mut self, r: &ModelRow) -> Result<(), FingerprintError> {
-        if !(1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
-            let (file, line, value) = (self.file.clone(), r.line, r.total_attempts);
-            return Err(FingerprintError::BadTotalAttempts { file, line, value });
-        }
+        BadTotalAttempts::check(&self.file, r)?;
         let same = self.open.as_ref().is_some_and(|(t, i, _)| *t == r.trial && *i == r.idx);
         if !same {
             self.close();

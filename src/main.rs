@@ -716,15 +716,7 @@ impl Iterator for ReplayRows {
             ReplayRows::Placements(r) => r.next(),
             ReplayRows::Runs(rd) => rd.next().map(|r| {
                 let r = r?;
-                vtools::replay::run_placement(&r).ok_or_else(|| data::DataError {
-                    file: rd.file().to_string(),
-                    line: r.line,
-                    message: format!(
-                        "TotalAttempts {} is outside 1..={}",
-                        r.total_attempts,
-                        vtools::compare::UNSOLVED_TOTAL
-                    ),
-                })
+                Ok(vtools::replay::run_placement(rd.file(), &r)?)
             }),
         }
     }

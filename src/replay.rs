@@ -3,6 +3,7 @@
 //! whose original outcome is robust to 1 px shifts.
 
 use crate::catalog;
+use crate::compare::{BadTotalAttempts, UNSOLVED_TOTAL};
 use crate::data::{ModelRow, PlacementRow};
 use crate::level::Level;
 use crate::placement::PlacementChecker;
@@ -73,14 +74,12 @@ impl Agreement {
 /// One placement of a model run (the authors' schema) as a recorded placement: the original
 /// engine solved it exactly when it is the last placement of a solved run (a run stops at its
 /// first success; `TotalAttempts` 11 marks a run whose placements all failed). Its `ID` is
-/// `run IDX`. `None` when `TotalAttempts` is outside 1..=11 (as `compare` refuses it).
-pub fn run_placement(r: &ModelRow) -> Option<PlacementRow> {
-    use crate::compare::UNSOLVED_TOTAL;
-    if !(1..=UNSOLVED_TOTAL).contains(&r.total_attempts) {
-        return None;
-    }
+/// `run IDX`. A `TotalAttempts` outside 1..=11 is refused, as `compare` refuses it (`file`
+/// names the source in the error).
+pub fn run_placement(file: &str, r: &ModelRow) -> Result<PlacementRow, BadTotalAttempts> {
+    BadTotalAttempts::check(file, r)?;
     let solved = r.total_attempts < UNSOLVED_TOTAL;
-    Some(PlacementRow {
+    Ok(PlacementRow {
         line: r.line,
         id: format!("run {}", r.idx),
         trial: r.trial.clone(),

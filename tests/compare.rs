@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use vtools::compare::{self, CompareError, Options};
+use vtools::compare::{self, BadTotalAttempts, CompareError, Options};
 
 const HUMAN_HEADER: &str = "ID,Trial,AttemptNum,Tool,PosX,PosY,Time,SuccessTrial,TrialOrder,SuccessPlace\n";
 const MODEL_HEADER: &str = "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\n";
@@ -206,7 +206,7 @@ fn errors() {
     // TotalAttempts outside 1..=11.
     let twelve = model(&[("A", 0, 12)]);
     let e = compare::compare_csv("h", &h, "m.csv", &twelve, &opts(0, 0)).unwrap_err();
-    assert!(matches!(e, CompareError::BadTotalAttempts { value: 12, line: 2, .. }), "{e:?}");
+    assert!(matches!(e, CompareError::BadTotalAttempts(BadTotalAttempts { value: 12, line: 2, .. })), "{e:?}");
     // No level in common.
     let e = compare::compare_csv("h", &h, "m", &model(&[("B", 0, 1)]), &opts(0, 0)).unwrap_err();
     assert!(matches!(e, CompareError::NoCommonLevels { .. }), "{e:?}");
