@@ -67,6 +67,17 @@ pub struct Object {
 }
 
 impl Object {
+    /// The object moved by `d` (every point of its shape).
+    pub fn translate(&mut self, d: Vec2) {
+        let shift = |v: &mut Vec<Vec2>| v.iter_mut().for_each(|p| *p = *p + d);
+        match &mut self.shape {
+            ObjectShape::Poly { vertices } | ObjectShape::Goal { vertices } => shift(vertices),
+            ObjectShape::Ball { position, .. } => *position = *position + d,
+            ObjectShape::Compound { polys } => polys.iter_mut().for_each(shift),
+            ObjectShape::Container { points, .. } => shift(points),
+        }
+    }
+
     pub fn is_static(&self) -> bool {
         self.density == 0.0 || matches!(self.shape, ObjectShape::Goal { .. })
     }

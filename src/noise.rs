@@ -3,10 +3,17 @@
 //! that first contact step), and the pair's restitution gets a truncated N(0, sd_e) added for
 //! as long as the contact lasts (never below zero).
 //!
+//! Scene noise ([`SceneNoise`]) is the rest of the authors' noisy world: touching objects
+//! shifted together, movable ones jittered where they rest, and gravity scaled, once per
+//! imagined run.
+//!
 //! Normal deviates are drawn with libm's log/sqrt/cos from a seeded ChaCha8 stream, never
 //! with std math: std's transcendental functions differ between native and wasm builds, and
 //! the model must make the same decisions on both.
 
+use crate::geom::{self, Shape, Vec2};
+use crate::level::Level;
+use crate::world::object_shapes;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -102,6 +109,190 @@ impl CollisionNoise {
     }
 }
 
+/// The scene-noise parameters of the internal model (all 0: the scene as the level has it).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SceneNoiseParams {
+    /// sd (px, per axis) of the shift of each group of touching objects.
+    pub sd_static: f64,
+    /// sd (px, per axis) of the jitter of each movable object.
+    pub sd_moving: f64,
+    /// sd of the factor (truncated N(1, sd) >= 0) on gravity.
+    pub sd_gravity: f64,
+    /// sd (px, per axis) of where the placed tool lands relative to the scene.
+    pub sd_tool: f64,
+}
+
+impl SceneNoiseParams {
+    pub fn is_zero(&self) -> bool {
+        self.sd_static == 0.0 && self.sd_moving == 0.0 && self.sd_gravity == 0.0 && self.sd_tool == 0.0
+    }
+}
+
+/// The scene walls never move (the authors' engine leaves its four walls out of the groups).
+const WALLS: [&str; 4] = ["_LeftWall", "_BottomWall", "_RightWall", "_TopWall"];
+/// Shapes this close (px) touch: a movable object keeps its contacts within it.
+const TOUCH: f64 = 0.5;
+/// Objects this close (px) move together under static noise: a gap this narrow is a
+/// support the scene relies on (Unsupport's lever rests 2 px above its left support; moved
+/// apart, the lever is thrown off its stack in 40% of scenes with no tool at all).
+const GROUP_GAP: f64 = 3.0;
+/// Attempts at jittering the movable objects before they all stay where they were.
+const MOVING_TRIES: usize = 500;
+/// Keeps the scene noise's stream apart from the collision noise drawn from the same seed.
+const SCENE_SALT: u64 = 0x5ce9_e0f5_ca1e_d0d1;
+
+/// Scene noise for one level, its groups of touching objects found once.
+///
+/// Static noise shifts every group of touching (or nearly touching) objects (walls apart) by one N(0, sd) per
+/// axis, never into a scene wall it touches; movable objects in a group go with it. Moving noise then jitters the movable objects
+/// by N(0, sd) per axis, each keeping exactly the contacts it had (see `jitter_moving`).
+#[derive(Clone, Debug)]
+pub struct SceneNoise {
+    params: SceneNoiseParams,
+    groups: Vec<Vec<usize>>,
+    /// Per group: does it touch the left, bottom, right, top scene wall?
+    walls: Vec<[bool; 4]>,
+    moving: Vec<usize>,
+}
+
+fn touch(a: &[Shape], b: &[Shape]) -> bool {
+    near(a, b, TOUCH)
+}
+
+fn near(a: &[Shape], b: &[Shape], gap: f64) -> bool {
+    a.iter().any(|s| b.iter().any(|t| geom::distance(s, t) <= gap))
+}
+
+/// The objects (indices) that shape set `i` touches among `shapes`, `i` itself left out.
+fn contacts(shapes: &[Vec<Shape>], i: usize, own: &[Shape]) -> Vec<usize> {
+    (0..shapes.len()).filter(|&j| j != i && touch(own, &shapes[j])).collect()
+}
+
+impl SceneNoise {
+    pub fn new(level: &Level, params: SceneNoiseParams) -> SceneNoise {
+        let shapes: Vec<Vec<Shape>> = level.objects.iter().map(object_shapes).collect();
+        let n = shapes.len();
+        // Goal regions have no body: they neither move nor join groups (a floor region
+        // lifted into the scene would count a ball lying still as a success).
+        let wall = |i: usize| {
+            WALLS.contains(&level.objects[i].name.as_str())
+                || matches!(level.objects[i].shape, crate::level::ObjectShape::Goal { .. })
+        };
+        // Connected components of the touch graph (union by relabelling; levels are small).
+        let mut label: Vec<usize> = (0..n).collect();
+        for i in 0..n {
+            for j in i + 1..n {
+                if !wall(i) && !wall(j) && near(&shapes[i], &shapes[j], GROUP_GAP) && label[i] != label[j] {
+                    let (from, to) = (label[j], label[i]);
+                    label.iter_mut().filter(|l| **l == from).for_each(|l| *l = to);
+                }
+            }
+        }
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for i in (0..n).filter(|&i| !wall(i)) {
+            match groups.iter_mut().find(|g| label[g[0]] == label[i]) {
+                Some(g) => g.push(i),
+                None => groups.push(vec![i]),
+            }
+        }
+        let walls = groups
+            .iter()
+            .map(|g| {
+                WALLS.map(|w| {
+                    level.object_index(w).is_some_and(|j| g.iter().any(|&i| near(&shapes[i], &shapes[j], GROUP_GAP)))
+                })
+            })
+            .collect();
+        let moving = (0..n).filter(|&i| !level.objects[i].is_static()).collect();
+        SceneNoise { params, groups, walls, moving }
+    }
+
+    pub fn is_zero(&self) -> bool {
+        self.params.is_zero()
+    }
+
+    /// Jitters every movable object of `out` at once, as the authors' engine does: each
+    /// attempt moves every object; one whose contacts changed goes back to where it started,
+    /// the others stay moved (and move on from there in the next attempt); the first attempt
+    /// in which all keep their contacts ends it. After 500 failed attempts every object goes
+    /// back, so a level with many resting movable objects (a stack) is rarely jittered.
+    fn jitter_moving(&self, out: &mut Level, rng: &mut ChaCha8Rng) {
+        let sd = self.params.sd_moving;
+        let shapes: Vec<Vec<Shape>> = out.objects.iter().map(object_shapes).collect();
+        let before: Vec<Vec<usize>> = self.moving.iter().map(|&i| contacts(&shapes, i, &shapes[i])).collect();
+        let mut now = shapes.clone();
+        let mut shift = vec![Vec2::ZERO; self.moving.len()];
+        let mut done = false;
+        for _ in 0..MOVING_TRIES {
+            for (k, &i) in self.moving.iter().enumerate() {
+                let (dx, dy) = (sd * std_normal(rng), sd * std_normal(rng));
+                // A downward jitter into a support ends pushed back out: only its x stays.
+                let d = if before[k].is_empty() || dy > 0.0 { Vec2::new(dx, dy) } else { Vec2::new(dx, 0.0) };
+                shift[k] = shift[k] + d;
+                now[i] = shapes[i].iter().map(|s| s.translated(shift[k])).collect();
+            }
+            let mut all_kept = true;
+            for (k, &i) in self.moving.iter().enumerate() {
+                if contacts(&now, i, &now[i]) != before[k] {
+                    all_kept = false;
+                    shift[k] = Vec2::ZERO;
+                    now[i] = shapes[i].clone();
+                }
+            }
+            if all_kept {
+                done = true;
+                break;
+            }
+        }
+        if done {
+            for (k, &i) in self.moving.iter().enumerate() {
+                out.objects[i].translate(shift[k]);
+            }
+        }
+    }
+
+    /// `level` with this noise drawn from `seed` (the same seed, the same scene), and the
+    /// offset of the placed tool.
+    pub fn apply(&self, level: &Level, seed: u64) -> (Level, Vec2) {
+        let p = &self.params;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ SCENE_SALT);
+        let mut out = level.clone();
+        let mut tool = Vec2::ZERO;
+        if p.sd_tool > 0.0 {
+            tool = Vec2::new(p.sd_tool * std_normal(&mut rng), p.sd_tool * std_normal(&mut rng));
+        }
+        if p.sd_gravity > 0.0 {
+            out.gravity *= 1.0 + truncated_normal(&mut rng, p.sd_gravity, -1.0);
+        }
+        if p.sd_static > 0.0 {
+            for (g, walls) in self.groups.iter().zip(&self.walls) {
+                let mut d = Vec2::new(p.sd_static * std_normal(&mut rng), p.sd_static * std_normal(&mut rng));
+                // Not into a scene wall the group rests against: the authors' engine settles a
+                // movable object out of such an overlap before the run (rapier would throw it).
+                if walls[0] {
+                    d.x = d.x.max(0.0);
+                }
+                if walls[1] {
+                    d.y = d.y.max(0.0);
+                }
+                if walls[2] {
+                    d.x = d.x.min(0.0);
+                }
+                if walls[3] {
+                    d.y = d.y.min(0.0);
+                }
+                for &i in g {
+                    out.objects[i].translate(d);
+                }
+            }
+        }
+        if p.sd_moving > 0.0 {
+            self.jitter_moving(&mut out, &mut rng);
+        }
+        (out, tool)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -151,5 +342,89 @@ mod tests {
             .collect();
         assert_eq!(tag, 0, "nothing to remember between steps");
         assert!(steps.windows(2).all(|w| w[0].0 != w[1].0 && w[0].1 != w[1].1), "{steps:?}");
+    }
+
+    fn ball_and_table(level: &Level) -> (Vec2, Vec2) {
+        let ball = match &level.object("Ball").unwrap().shape {
+            crate::level::ObjectShape::Ball { position, .. } => *position,
+            _ => unreachable!(),
+        };
+        let table = match &level.object("Table").unwrap().shape {
+            crate::level::ObjectShape::Poly { vertices } => vertices[0],
+            _ => unreachable!(),
+        };
+        (ball, table)
+    }
+
+    #[test]
+    fn static_scene_noise_moves_touching_objects_together_and_no_wall() {
+        let level = crate::catalog::load("Basic").unwrap();
+        let params = SceneNoiseParams { sd_static: 5.0, ..SceneNoiseParams::default() };
+        let noise = SceneNoise::new(&level, params);
+        let (b0, t0) = ball_and_table(&level);
+        let a = noise.apply(&level, 9).0;
+        assert_eq!(a, noise.apply(&level, 9).0, "the same seed, the same scene");
+        assert_ne!(a, noise.apply(&level, 10).0);
+        let (b, t) = ball_and_table(&a);
+        assert!((b - b0).length() > 0.0);
+        assert!(((b - t) - (b0 - t0)).length() < 1e-9, "the ball resting on the table moves with it");
+        assert_eq!(a.object("_BottomWall"), level.object("_BottomWall"));
+        assert_eq!(a.gravity, level.gravity);
+    }
+
+    #[test]
+    fn moving_scene_noise_keeps_a_resting_ball_on_its_table() {
+        let level = crate::catalog::load("Basic").unwrap();
+        let params = SceneNoiseParams { sd_moving: 5.0, ..SceneNoiseParams::default() };
+        let noise = SceneNoise::new(&level, params);
+        let (b0, t0) = ball_and_table(&level);
+        let moved = (0..20u64)
+            .filter(|&seed| {
+                let (b, t) = ball_and_table(&noise.apply(&level, seed).0);
+                assert_eq!(t, t0, "static objects stay with moving noise only");
+                assert!((b.y - b0.y).abs() <= TOUCH, "seed {seed}: the ball leaves the table ({} -> {})", b0.y, b.y);
+                b.x != b0.x
+            })
+            .count();
+        assert!(moved >= 15, "the ball slides along the table in most scenes ({moved} of 20)");
+    }
+
+    #[test]
+    fn gravity_noise_scales_gravity_and_zero_noise_changes_nothing() {
+        let level = crate::catalog::load("Basic").unwrap();
+        assert_eq!(SceneNoise::new(&level, SceneNoiseParams::default()).apply(&level, 4).0, level);
+        let noise = SceneNoise::new(&level, SceneNoiseParams { sd_gravity: 0.1, ..SceneNoiseParams::default() });
+        let g: Vec<f64> = (0..200u64).map(|s| noise.apply(&level, s).0.gravity / level.gravity).collect();
+        let mean = g.iter().sum::<f64>() / g.len() as f64;
+        assert!(g.iter().all(|&f| f >= 0.0) && (mean - 1.0).abs() < 0.03, "mean factor {mean}");
+        assert!(g.iter().any(|&f| (f - 1.0).abs() > 0.05));
+    }
+
+    fn first_vertex(level: &Level, name: &str) -> Vec2 {
+        match &level.object(name).unwrap().shape {
+            crate::level::ObjectShape::Poly { vertices } | crate::level::ObjectShape::Goal { vertices } => vertices[0],
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn static_noise_leaves_goal_regions_and_keeps_nearly_touching_objects_together() {
+        let params = SceneNoiseParams { sd_static: 5.0, ..SceneNoiseParams::default() };
+        let falling = crate::catalog::load("Falling_A").unwrap();
+        let unsupport = crate::catalog::load("Unsupport").unwrap();
+        let (nf, nu) = (SceneNoise::new(&falling, params), SceneNoise::new(&unsupport, params));
+        let gap0 = first_vertex(&unsupport, "Lever") - first_vertex(&unsupport, "TopSupport");
+        for seed in 0..10u64 {
+            assert_eq!(nf.apply(&falling, seed).0.object("Floor"), falling.object("Floor"));
+            let u = nu.apply(&unsupport, seed).0;
+            let gap = first_vertex(&u, "Lever") - first_vertex(&u, "TopSupport");
+            assert!((gap - gap0).length() < 1e-9, "seed {seed}: the lever 2 px above its support moved apart");
+        }
+        // Moved apart, the support would throw the lever off its stack with no tool at all.
+        let cfg = crate::PhysicsConfig::default();
+        for seed in 0..12u64 {
+            let o = crate::simulate(&nu.apply(&unsupport, seed).0, None, &cfg);
+            assert!(!o.status.is_solved(), "seed {seed}: Unsupport solves itself in a noisy scene");
+        }
     }
 }

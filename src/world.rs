@@ -682,15 +682,21 @@ fn object_geometry(o: &Object) -> (Vec<Shape>, Option<Vec<Vec2>>, Vec2, geom::Ma
 pub fn static_scene_shapes(level: &Level) -> Vec<(String, Shape)> {
     let mut out = Vec::new();
     for o in &level.objects {
-        let (pieces, region, _, _) = object_geometry(o);
-        for s in pieces {
+        for s in object_shapes(o) {
             out.push((o.name.clone(), s));
-        }
-        if let Some(r) = region {
-            out.push((o.name.clone(), Shape::Polygon(r)));
         }
     }
     out
+}
+
+/// The shapes of one object at rest: its solid pieces, then its region (goal or container
+/// interior) if it has one.
+pub fn object_shapes(o: &Object) -> Vec<Shape> {
+    let (mut pieces, region, _, _) = object_geometry(o);
+    if let Some(r) = region {
+        pieces.push(Shape::Polygon(r));
+    }
+    pieces
 }
 
 #[cfg(test)]

@@ -977,3 +977,31 @@ fn counterfactuals_pool_with_the_real_reward_of_their_spot() {
     let bad = AgentConfig { counterfactual_real_weight: -1.0, ..AgentConfig::default() };
     assert!(bad.validate().unwrap_err().to_string().contains("counterfactual_real_weight"));
 }
+
+/// Scene noise comes from the seeded stream of each imagined run: the same seed gives the
+/// same events, the samples are drawn where the noiseless model draws them (the noise takes
+/// nothing from the agent's own stream) but imagined otherwise, and a bad sd is refused by name.
+#[test]
+fn scene_noise_is_seeded_and_changes_only_what_is_imagined() {
+    let noisy = AgentConfig {
+        sd_position_static: 5.0,
+        sd_position_moving: 5.0,
+        sd_gravity: 0.1,
+        sd_position_tool: 5.0,
+        ..small()
+    };
+    let a = events("Basic", Model::Ssup, &noisy, 5);
+    assert_eq!(a, events("Basic", Model::Ssup, &noisy, 5));
+    let plain = events("Basic", Model::Ssup, &small(), 5);
+    let (AgentEvent::PriorSample { x, y, reward, .. }, AgentEvent::PriorSample { x: x0, y: y0, reward: r0, .. }) =
+        (&a[0], &plain[0])
+    else {
+        panic!("both runs start with a prior sample: {:?} / {:?}", a[0], plain[0]);
+    };
+    assert_eq!((x, y), (x0, y0));
+    assert_ne!(reward, r0, "the same placement imagined in other scenes");
+    for field in ["sd_position_static", "sd_position_moving", "sd_gravity", "sd_position_tool"] {
+        let err = AgentConfig::from_json(&format!(r#"{{"{field}": -1}}"#)).unwrap_err();
+        assert!(err.to_string().contains(field), "{field}: {err}");
+    }
+}

@@ -29,7 +29,7 @@ pub use models::Model;
 use crate::catalog::CatalogError;
 use crate::data::DataError;
 use crate::level::Level;
-use crate::noise::NoiseRng;
+use crate::noise::{NoiseRng, SceneNoise, SceneNoiseParams};
 use crate::placement::PlacementChecker;
 use crate::simulate::Action;
 use crate::world::PhysicsConfig;
@@ -41,6 +41,9 @@ use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
+
+/// Scenes drawn again for one imagined run with `scene_redraw_overlap`.
+const SCENE_REDRAWS: usize = 20;
 
 /// Everything that can go wrong in the agent, its evaluation and its files.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -179,6 +182,23 @@ pub struct AgentConfig {
     /// Collision noise on every step of a contact (the authors' engine perturbs each
     /// pre-solve) instead of only on its first step.
     pub noise_every_step: bool,
+    /// Scene noise of the internal model, drawn once per imagined run (the authors' noisy
+    /// world has 5, 5 and 0.1): the sd (px) of the shift of each group of touching objects
+    /// (walls apart), of the jitter of each movable object where it rests, and of the factor
+    /// on gravity. An imagined placement that overlaps the shifted scene counts as a
+    /// simulation with reward 0 (the authors' noisy placement returns no outcome for it),
+    /// unless `scene_redraw_overlap`.
+    pub sd_position_static: f64,
+    pub sd_position_moving: f64,
+    pub sd_gravity: f64,
+    /// sd (px, per axis) of where an imagined placement lands, drawn once per imagined run:
+    /// the whole scene shifted rigidly against the tool (walls included), so only the
+    /// precision of the placement is blurred. A landing spot that overlaps the scene scores 0
+    /// unless `scene_redraw_overlap`.
+    pub sd_position_tool: f64,
+    /// A shifted scene that the imagined placement overlaps is drawn again (up to 20 times,
+    /// then the scene as the level has it) instead of scoring 0.
+    pub scene_redraw_overlap: bool,
     /// Placements before giving up.
     pub max_attempts: usize,
     /// Reward clamping: the normaliser d_min(no action) is at least `reward_min_base` px, and
@@ -326,6 +346,11 @@ impl Default for AgentConfig {
             sd_direction: 0.1,
             sd_elasticity: 0.1,
             noise_every_step: true,
+            sd_position_static: 0.0,
+            sd_position_moving: 0.0,
+            sd_gravity: 0.0,
+            sd_position_tool: 0.0,
+            scene_redraw_overlap: false,
             max_attempts: 11,
             reward_min_base: 1.0,
             reward_floor: -1.0,
@@ -384,7 +409,7 @@ impl AgentConfig {
             return bad("learning_rate_real must be finite and >= 0");
         }
         // Each number finite and on its side of zero; the message names the field.
-        let checks: [(&str, f64, f64); 16] = [
+        let checks: [(&str, f64, f64); 20] = [
             ("prior_under_reach", self.prior_under_reach, 0.0),
             ("threshold", self.threshold, f64::NEG_INFINITY),
             ("learning_rate", self.learning_rate, 0.0),
@@ -399,6 +424,10 @@ impl AgentConfig {
             ("policy_mean[1]", self.policy_mean[1], f64::NEG_INFINITY),
             ("sd_direction", self.sd_direction, f64::NEG_INFINITY),
             ("sd_elasticity", self.sd_elasticity, f64::NEG_INFINITY),
+            ("sd_position_static", self.sd_position_static, 0.0),
+            ("sd_position_moving", self.sd_position_moving, 0.0),
+            ("sd_gravity", self.sd_gravity, 0.0),
+            ("sd_position_tool", self.sd_position_tool, 0.0),
             ("reward_floor", self.reward_floor, f64::NEG_INFINITY),
             ("reward_min_base", self.reward_min_base, f64::MIN_POSITIVE),
         ];
@@ -628,6 +657,8 @@ pub struct Agent {
     imagined: PhysicsConfig,
     rng: ChaCha8Rng,
     checker: PlacementChecker,
+    /// The internal model's scene noise (`None`: off).
+    scene: Option<SceneNoise>,
     proposer: Proposer,
     policy: Policy,
     /// d_min without a tool (`None` when the goal object is the tool itself).
@@ -711,6 +742,13 @@ impl Agent {
             (level.dims.x, level.dims.y),
         );
         let imagined = cfg.imagination.apply(&physics);
+        let scene_params = SceneNoiseParams {
+            sd_static: cfg.sd_position_static,
+            sd_moving: cfg.sd_position_moving,
+            sd_gravity: cfg.sd_gravity,
+            sd_tool: cfg.sd_position_tool,
+        };
+        let scene = (!scene_params.is_zero()).then(|| SceneNoise::new(&level, scene_params));
         let mut agent = Agent {
             level,
             model,
@@ -719,6 +757,7 @@ impl Agent {
             imagined,
             rng,
             checker,
+            scene,
             proposer,
             policy,
             baseline: None,
@@ -909,8 +948,42 @@ impl Agent {
             };
             self.sims += 1;
             let record = self.cfg.record_paths;
-            match reward::measure(&self.checker, &self.level, Some(&action), &self.imagined, Some(noise), true, record)
-            {
+            let measured = match &self.scene {
+                None => reward::measure(
+                    &self.checker,
+                    &self.level,
+                    Some(&action),
+                    &self.imagined,
+                    Some(noise),
+                    true,
+                    record,
+                ),
+                Some(scene) => {
+                    let redraws = if self.cfg.scene_redraw_overlap { SCENE_REDRAWS } else { 0 };
+                    let placed = (0..=redraws as u64).find_map(|k| {
+                        let (level, d) = scene.apply(&self.level, noise.seed.wrapping_add(k));
+                        let moved = Action::new(&action.tool, action.x + d.x, action.y + d.y);
+                        let checker = PlacementChecker::new(&level);
+                        checker.check(&moved.tool, moved.x, moved.y).is_ok().then_some((level, checker, moved))
+                    });
+                    match placed {
+                        Some((level, checker, moved)) => {
+                            reward::measure(&checker, &level, Some(&moved), &self.imagined, Some(noise), true, record)
+                        }
+                        None if redraws > 0 => reward::measure(
+                            &self.checker,
+                            &self.level,
+                            Some(&action),
+                            &self.imagined,
+                            Some(noise),
+                            true,
+                            record,
+                        ),
+                        None => continue,
+                    }
+                }
+            };
+            match measured {
                 Ok(m) => {
                     total += reward::reward_with(&m, self.baseline, self.clamp(), self.cfg.reward_norm);
                     paths.extend(m.paths);
