@@ -948,16 +948,10 @@ impl Agent {
             };
             self.sims += 1;
             let record = self.cfg.record_paths;
-            let measured = match &self.scene {
-                None => reward::measure(
-                    &self.checker,
-                    &self.level,
-                    Some(&action),
-                    &self.imagined,
-                    Some(noise),
-                    true,
-                    record,
-                ),
+            // The scene (and where the tool lands) this simulation imagines; `None`: the
+            // placement overlaps every noisy scene drawn, a simulation worth 0.
+            let scene = match &self.scene {
+                None => Some(None),
                 Some(scene) => {
                     let redraws = if self.cfg.scene_redraw_overlap { SCENE_REDRAWS } else { 0 };
                     let placed = (0..=redraws as u64).find_map(|k| {
@@ -966,23 +960,16 @@ impl Agent {
                         let checker = PlacementChecker::new(&level);
                         checker.check(&moved.tool, moved.x, moved.y).is_ok().then_some((level, checker, moved))
                     });
-                    match placed {
-                        Some((level, checker, moved)) => {
-                            reward::measure(&checker, &level, Some(&moved), &self.imagined, Some(noise), true, record)
-                        }
-                        None if redraws > 0 => reward::measure(
-                            &self.checker,
-                            &self.level,
-                            Some(&action),
-                            &self.imagined,
-                            Some(noise),
-                            true,
-                            record,
-                        ),
-                        None => continue,
-                    }
+                    // With redraws, a placement no noisy scene admits is imagined in the level's.
+                    placed.map(Some).or((redraws > 0).then_some(None))
                 }
             };
+            let Some(scene) = scene else { continue };
+            let (checker, level, act) = match &scene {
+                Some((level, checker, moved)) => (checker, level, moved),
+                None => (&self.checker, &self.level, &action),
+            };
+            let measured = reward::measure(checker, level, Some(act), &self.imagined, Some(noise), true, record);
             match measured {
                 Ok(m) => {
                     total += reward::reward_with(&m, self.baseline, self.clamp(), self.cfg.reward_norm);
