@@ -272,23 +272,43 @@ fn fixture_config() -> AgentConfig {
     AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, max_attempts: 3, ..AgentConfig::default() }
 }
 
-/// The fixture holds a header line and one JSON line per event, compared as text (bit-exact
-/// floats). Regenerate it after a physics change with
-/// `VTOOLS_BLESS=1 cargo test --release --test agent native_events_match_fixture`.
-#[test]
-fn native_events_match_fixture() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/agent_basic.jsonl");
-    let cfg = fixture_config();
+/// The scene-noise run that tests/wasm_agent.rs replays in wasm (keep the two in step).
+fn scene_noise_fixture_config() -> AgentConfig {
+    AgentConfig {
+        sd_position_static: 5.0,
+        sd_position_moving: 5.0,
+        sd_gravity: 0.1,
+        sd_position_tool: 3.0,
+        scene_redraw_overlap: true,
+        ..fixture_config()
+    }
+}
+
+/// A fixture holds a header line and one JSON line per event, compared as text (bit-exact
+/// floats). Regenerate them after a physics change with
+/// `VTOOLS_BLESS=1 cargo test --release --test agent _events_match_fixture`.
+fn check_fixture(file: &str, cfg: &AgentConfig) {
+    let path = format!("{}/tests/fixtures/{file}", env!("CARGO_MANIFEST_DIR"));
     let header = serde_json::json!({ "level": "Basic", "model": "ssup", "seed": 7, "config": cfg }).to_string();
     let lines: Vec<String> =
-        events("Basic", Model::Ssup, &cfg, 7).iter().map(|e| serde_json::to_string(e).unwrap()).collect();
+        events("Basic", Model::Ssup, cfg, 7).iter().map(|e| serde_json::to_string(e).unwrap()).collect();
     let text = format!("{header}\n{}\n", lines.join("\n"));
     if std::env::var_os("VTOOLS_BLESS").is_some() {
-        std::fs::write(path, &text).unwrap();
+        std::fs::write(&path, &text).unwrap();
     }
-    let want = std::fs::read_to_string(path).unwrap();
-    assert!(want.starts_with(&format!("{header}\n")), "the fixture was made with another configuration");
-    assert_eq!(text, want, "events differ from the fixture (physics changed? see the comment above)");
+    let want = std::fs::read_to_string(&path).unwrap();
+    assert!(want.starts_with(&format!("{header}\n")), "{file} was made with another configuration");
+    assert_eq!(text, want, "events differ from {file} (physics changed? see the comment above)");
+}
+
+#[test]
+fn native_events_match_fixture() {
+    check_fixture("agent_basic.jsonl", &fixture_config());
+}
+
+#[test]
+fn native_scene_noise_events_match_fixture() {
+    check_fixture("agent_basic_scene_noise.jsonl", &scene_noise_fixture_config());
 }
 
 #[test]
