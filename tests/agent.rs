@@ -9,6 +9,9 @@ use vtools::agent::prior::{Prior, PriorUnder, PriorY, Proposer};
 use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryRule, Model, Origin, Reason};
 use vtools::{catalog, PhysicsConfig, PlacementChecker};
 
+#[path = "common/agent_fixtures.rs"]
+mod agent_fixtures;
+
 /// A cheap configuration for tests that only need the loop's mechanics.
 fn small() -> AgentConfig {
     AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 3, max_attempts: 4, ..AgentConfig::default() }
@@ -267,29 +270,12 @@ fn sharded_eval_merges_into_the_unsharded_output() {
     assert_ne!(eval::run_seed(9, "Basic", 1), eval::run_seed(9, "Gap", 1));
 }
 
-/// The run that tests/wasm_agent.rs replays in wasm (keep the two in step).
-fn fixture_config() -> AgentConfig {
-    AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, max_attempts: 3, ..AgentConfig::default() }
-}
-
-/// The scene-noise run that tests/wasm_agent.rs replays in wasm (keep the two in step).
-fn scene_noise_fixture_config() -> AgentConfig {
-    AgentConfig {
-        sd_position_static: 5.0,
-        sd_position_moving: 5.0,
-        sd_gravity: 0.1,
-        sd_position_tool: 3.0,
-        scene_redraw_overlap: true,
-        ..fixture_config()
-    }
-}
-
 /// A fixture holds a header line and one JSON line per event, compared as text (bit-exact
 /// floats). Regenerate them after a physics change with
 /// `VTOOLS_BLESS=1 cargo test --release --test agent _events_match_fixture`.
 fn check_fixture(file: &str, cfg: &AgentConfig) {
     let path = format!("{}/tests/fixtures/{file}", env!("CARGO_MANIFEST_DIR"));
-    let header = serde_json::json!({ "level": "Basic", "model": "ssup", "seed": 7, "config": cfg }).to_string();
+    let header = agent_fixtures::header(cfg);
     let lines: Vec<String> =
         events("Basic", Model::Ssup, cfg, 7).iter().map(|e| serde_json::to_string(e).unwrap()).collect();
     let text = format!("{header}\n{}\n", lines.join("\n"));
@@ -303,12 +289,12 @@ fn check_fixture(file: &str, cfg: &AgentConfig) {
 
 #[test]
 fn native_events_match_fixture() {
-    check_fixture("agent_basic.jsonl", &fixture_config());
+    check_fixture("agent_basic.jsonl", &agent_fixtures::fixture_config());
 }
 
 #[test]
 fn native_scene_noise_events_match_fixture() {
-    check_fixture("agent_basic_scene_noise.jsonl", &scene_noise_fixture_config());
+    check_fixture("agent_basic_scene_noise.jsonl", &agent_fixtures::scene_noise_fixture_config());
 }
 
 #[test]

@@ -7,28 +7,14 @@
 use vtools::agent::{Agent, AgentConfig, Model};
 use wasm_bindgen_test::wasm_bindgen_test;
 
+#[path = "common/agent_fixtures.rs"]
+mod agent_fixtures;
+
 const FIXTURE: &str = include_str!("fixtures/agent_basic.jsonl");
 const SCENE_NOISE_FIXTURE: &str = include_str!("fixtures/agent_basic_scene_noise.jsonl");
 
-/// Must equal `fixture_config` in tests/agent.rs (the fixture's header line checks it).
-fn fixture_config() -> AgentConfig {
-    AgentConfig { n_sims: 2, n_init_per_tool: 1, max_proposals: 2, max_attempts: 3, ..AgentConfig::default() }
-}
-
-/// Must equal `scene_noise_fixture_config` in tests/agent.rs.
-fn scene_noise_fixture_config() -> AgentConfig {
-    AgentConfig {
-        sd_position_static: 5.0,
-        sd_position_moving: 5.0,
-        sd_gravity: 0.1,
-        sd_position_tool: 3.0,
-        scene_redraw_overlap: true,
-        ..fixture_config()
-    }
-}
-
 fn replay(fixture: &str, cfg: AgentConfig) {
-    let header = serde_json::json!({ "level": "Basic", "model": "ssup", "seed": 7, "config": cfg }).to_string();
+    let header = agent_fixtures::header(&cfg);
     let mut lines = fixture.lines();
     assert_eq!(lines.next(), Some(header.as_str()), "the fixture was made with another configuration");
     let mut agent = Agent::new(vtools::catalog::load("Basic").unwrap(), Model::Ssup, cfg, 7).unwrap();
@@ -48,14 +34,14 @@ fn replay(fixture: &str, cfg: AgentConfig) {
 
 #[wasm_bindgen_test]
 fn wasm_events_match_native_fixture() {
-    replay(FIXTURE, fixture_config());
+    replay(FIXTURE, agent_fixtures::fixture_config());
 }
 
 /// Scene noise (shifted groups, jittered objects, gravity, where the tool lands) draws the
 /// same scenes in wasm as natively.
 #[wasm_bindgen_test]
 fn wasm_scene_noise_events_match_native_fixture() {
-    replay(SCENE_NOISE_FIXTURE, scene_noise_fixture_config());
+    replay(SCENE_NOISE_FIXTURE, agent_fixtures::scene_noise_fixture_config());
 }
 
 /// The full model in wasm: solves Basic like the native build does (tests/agent.rs), and
