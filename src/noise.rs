@@ -134,7 +134,8 @@ const WALLS: [&str; 4] = ["_LeftWall", "_BottomWall", "_RightWall", "_TopWall"];
 const TOUCH: f64 = 0.5;
 /// Objects this close (px) move together under static noise: a gap this narrow is a
 /// support the scene relies on (Unsupport's lever rests 2 px above its left support; moved
-/// apart, the lever is thrown off its stack in 40% of scenes with no tool at all).
+/// apart, the lever was thrown off its stack, solving the level, in 24 of 60 noisy scenes
+/// with a tool that touches nothing).
 const GROUP_GAP: f64 = 3.0;
 /// Attempts at jittering the movable objects before they all stay where they were.
 const MOVING_TRIES: usize = 500;
@@ -143,9 +144,10 @@ const SCENE_SALT: u64 = 0x5ce9_e0f5_ca1e_d0d1;
 
 /// Scene noise for one level, its groups of touching objects found once.
 ///
-/// Static noise shifts every group of touching (or nearly touching) objects (walls apart) by one N(0, sd) per
-/// axis, never into a scene wall it touches; movable objects in a group go with it. Moving noise then jitters the movable objects
-/// by N(0, sd) per axis, each keeping exactly the contacts it had (see `jitter_moving`).
+/// Static noise shifts every group of touching (or nearly touching) objects, walls and goal
+/// regions apart, by one N(0, sd) per axis, never into a scene wall it touches; movable
+/// objects in a group go with it. Moving noise then jitters the movable objects by N(0, sd)
+/// per axis, each keeping exactly the contacts it had (see `jitter_moving`).
 #[derive(Clone, Debug)]
 pub struct SceneNoise {
     params: SceneNoiseParams,
