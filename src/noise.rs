@@ -209,10 +209,6 @@ impl SceneNoise {
         SceneNoise { params, groups, walls, moving }
     }
 
-    pub fn is_zero(&self) -> bool {
-        self.params.is_zero()
-    }
-
     /// Jitters every movable object of `out` at once, as the authors' engine does: each
     /// attempt moves every object; one whose contacts changed goes back to where it started,
     /// the others stay moved (and move on from there in the next attempt); the first attempt
@@ -349,13 +345,9 @@ mod tests {
     fn ball_and_table(level: &Level) -> (Vec2, Vec2) {
         let ball = match &level.object("Ball").unwrap().shape {
             crate::level::ObjectShape::Ball { position, .. } => *position,
-            _ => unreachable!(),
+            other => panic!("Ball: {other:?}"),
         };
-        let table = match &level.object("Table").unwrap().shape {
-            crate::level::ObjectShape::Poly { vertices } => vertices[0],
-            _ => unreachable!(),
-        };
-        (ball, table)
+        (ball, first_vertex(level, "Table"))
     }
 
     #[test]
