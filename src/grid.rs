@@ -16,8 +16,34 @@ pub struct ToolGrid {
     pub p: f64,
 }
 
+/// The most grid points per tool: a 0.6 px grid of a 600 x 600 scene. A tiny step would
+/// otherwise ask for billions of placements, or never end once `x + step == x`.
+pub const MAX_POINTS: f64 = 1_000_000.0;
+
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GridError {
+    #[error("the grid step must be a positive number of pixels, got {0}")]
+    BadStep(f64),
+    #[error(
+        "a {step} px grid of the {width} x {height} scene has {points:.0} points per tool, more than {max}; \
+         use a step of at least {min_step:.2} px",
+        max = MAX_POINTS
+    )]
+    TooManyPoints { step: f64, width: f64, height: f64, points: f64, min_step: f64 },
+}
+
 /// The grid points strictly inside the scene: step, 2 step, ... below the far edge.
-pub fn points(level: &Level, step: f64) -> Vec<(f64, f64)> {
+pub fn points(level: &Level, step: f64) -> Result<Vec<(f64, f64)>, GridError> {
+    if !(step > 0.0 && step.is_finite()) {
+        return Err(GridError::BadStep(step));
+    }
+    let (width, height) = (level.dims.x, level.dims.y);
+    let per_axis = |len: f64| ((len / step).ceil() - 1.0).max(0.0);
+    let n = per_axis(width) * per_axis(height);
+    if n > MAX_POINTS {
+        let min_step = (width * height / MAX_POINTS).sqrt();
+        return Err(GridError::TooManyPoints { step, width, height, points: n, min_step });
+    }
     let mut out = Vec::new();
     let mut x = step;
     while x < level.dims.x {
@@ -28,7 +54,7 @@ pub fn points(level: &Level, step: f64) -> Vec<(f64, f64)> {
         }
         x += step;
     }
-    out
+    Ok(out)
 }
 
 /// One grid placement: `None` when the placement is invalid, else whether it solves.
@@ -41,8 +67,8 @@ pub struct GridPoint {
 }
 
 /// Per tool (in the level's tool order), on all cores natively.
-pub fn grid(level: &Level, step: f64, cfg: &PhysicsConfig) -> Vec<(String, ToolGrid)> {
-    summarize(level, &grid_points(level, step, cfg))
+pub fn grid(level: &Level, step: f64, cfg: &PhysicsConfig) -> Result<Vec<(String, ToolGrid)>, GridError> {
+    Ok(summarize(level, &grid_points(level, step, cfg)?))
 }
 
 /// Counts valid and solving placements per tool.
@@ -61,16 +87,16 @@ pub fn summarize(level: &Level, points: &[GridPoint]) -> Vec<(String, ToolGrid)>
 }
 
 /// Every grid placement of every tool with its outcome.
-pub fn grid_points(level: &Level, step: f64, cfg: &PhysicsConfig) -> Vec<GridPoint> {
+pub fn grid_points(level: &Level, step: f64, cfg: &PhysicsConfig) -> Result<Vec<GridPoint>, GridError> {
     let checker = PlacementChecker::new(level);
-    let pts = points(level, step);
+    let pts = points(level, step)?;
     let jobs: Vec<(usize, f64, f64)> =
         (0..level.tools.len()).flat_map(|t| pts.iter().map(move |&(x, y)| (t, x, y))).collect();
-    crate::par::map(&jobs, |&(t, x, y)| {
+    Ok(crate::par::map(&jobs, |&(t, x, y)| {
         let tool = level.tools[t].name.clone();
         let solved = point_outcome(&checker, level, &tool, x, y, cfg);
         GridPoint { tool, x, y, solved }
-    })
+    }))
 }
 
 /// One grid placement, the rule every grid path shares (`vtools grid` and the level studio's
@@ -161,4 +187,30 @@ pub fn fit_guessing(ours: &[(String, String, f64)], theirs: &[Guessing]) -> Gues
     let unsolvable_here =
         levels.iter().filter(|l| level_has(l, &theirs_p) && !level_has(l, &ours_p)).map(|l| l.to_string()).collect();
     GuessingFit { pairs: xs.len(), pearson_r: crate::compare::pearson(&xs, &ys), unsolvable_here }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_step_that_is_not_a_positive_size_or_too_small_is_refused() {
+        let lv = crate::catalog::load("Basic").unwrap();
+        for bad in [0.0, -10.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            assert!(matches!(points(&lv, bad), Err(GridError::BadStep(_))), "step {bad}");
+        }
+        // 1e-20 never moved x on (x + step == x); 0.001 asked for 3.6e11 points.
+        for tiny in [1e-20, 0.001, 0.5] {
+            match points(&lv, tiny) {
+                Err(GridError::TooManyPoints { points, min_step, .. }) => {
+                    assert!(points > MAX_POINTS && (min_step - 0.6).abs() < 1e-9, "step {tiny}: {points} {min_step}")
+                }
+                other => panic!("step {tiny}: {other:?}"),
+            }
+        }
+        // The smallest step the message names is accepted, and the count is the estimate's.
+        let n = points(&lv, 0.6).unwrap().len();
+        assert!(n as f64 <= MAX_POINTS && n > 990_000, "{n} points at 0.6 px");
+        assert_eq!(points(&lv, 50.0).unwrap().len(), 11 * 11);
+    }
 }

@@ -493,16 +493,13 @@ fn run(cli: &Cli) -> Result<(), String> {
             }
         }
         Command::Grid { level, step, json, points, guessing } => {
-            if !(*step > 0.0) {
-                return Err(format!("--step must be positive, got {step}"));
-            }
             let levels = load_levels(level)?;
             let start = std::time::Instant::now();
             let mut all = BTreeMap::new();
             let mut csv = String::from("level,tool,x,y,valid,solved\n");
             for lv in &levels {
                 let id = lv.id.as_str();
-                let pts = vtools::grid::grid_points(&lv, *step, &cfg);
+                let pts = vtools::grid::grid_points(&lv, *step, &cfg).map_err(|e| format!("--step: {e}"))?;
                 for p in &pts {
                     let (valid, solved) = (p.solved.is_some(), p.solved == Some(true));
                     csv.push_str(&format!("{id},{},{},{},{valid},{solved}\n", p.tool, p.x, p.y));

@@ -247,11 +247,8 @@ pub fn validate_level(file: JsValue, json: JsValue) -> Result<JsValue, JsError> 
 /// The grid's points for a level file (`grid::points`): x0, y0, x1, y1, ...
 #[wasm_bindgen(js_name = gridPoints)]
 pub fn grid_points(file: JsValue, json: JsValue, step: f64) -> Result<Vec<f64>, JsError> {
-    if !(step > 0.0) {
-        return Err(JsError::new(&format!("the grid step must be positive, got {step}")));
-    }
     let lv = level::Level::from_json(&text(&file, "file")?, &text(&json, "level file text")?).map_err(err)?;
-    Ok(crate::grid::points(&lv, step).into_iter().flat_map(|(x, y)| [x, y]).collect())
+    Ok(crate::grid::points(&lv, step).map_err(err)?.into_iter().flat_map(|(x, y)| [x, y]).collect())
 }
 
 /// One chunk of the solution map (`grid::chunk`): `tool` at the points `xy` (x0, y0, x1, ...);

@@ -29,6 +29,15 @@ fn basic_copy(dir: &std::path::Path, id: &str) -> String {
 }
 
 #[test]
+fn grid_refuses_a_step_that_would_never_end() {
+    for (step, says) in [("1e-20", "more than 1000000"), ("0", "positive"), ("NaN", "positive")] {
+        let (ok, _, err) = vtools(&["grid", "Basic", "--step", step]);
+        assert!(!ok, "--step {step} was accepted");
+        assert!(err.contains("--step") && err.contains(says), "--step {step}: {err}");
+    }
+}
+
+#[test]
 fn grid_on_a_file_equals_grid_on_the_level() {
     let dir = scratch("grid");
     let file = basic_copy(&dir, "MyBasic");

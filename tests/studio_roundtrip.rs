@@ -12,8 +12,8 @@ fn chunks_equal_the_cli_grid_point_for_point() {
     for id in ["Basic", "Catapult"] {
         let lv = catalog::load(id).unwrap();
         let step = 40.0;
-        let native = grid::grid_points(&lv, step, &cfg);
-        let pts = grid::points(&lv, step);
+        let native = grid::grid_points(&lv, step, &cfg).unwrap();
+        let pts = grid::points(&lv, step).unwrap();
         let mut from_chunks = Vec::new();
         for tool in lv.tool_names() {
             // Uneven chunks, as the page's workers take them.
