@@ -213,7 +213,31 @@ impl Level {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| file.to_string());
         let p = Parser { file };
+        p.unique_keys(&root, "")?;
         p.level(id, &root)
+    }
+
+    /// Parses a level file's bytes: text that is not UTF-8 is refused with the line and column
+    /// of the first bad byte (a file saved in another encoding, or damaged).
+    pub fn from_bytes(file: &str, bytes: &[u8]) -> Result<Level, LevelError> {
+        match std::str::from_utf8(bytes) {
+            Ok(text) => Level::from_json(file, text),
+            Err(e) => {
+                let good = &bytes[..e.valid_up_to()];
+                let line = good.iter().filter(|&&b| b == b'\n').count() + 1;
+                let line_start = good.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+                let column = String::from_utf8_lossy(&good[line_start..]).chars().count() + 1;
+                Err(LevelError {
+                    file: file.to_string(),
+                    location: "(file)".into(),
+                    message: format!(
+                        "not UTF-8 text: byte {} (line {line}, column {column}) is 0x{:02x}",
+                        e.valid_up_to(),
+                        bytes[e.valid_up_to()]
+                    ),
+                })
+            }
+        }
     }
 
     pub fn object(&self, name: &str) -> Option<&Object> {
@@ -235,7 +259,7 @@ impl Level {
 
 // ---------------------------------------------------------------------------------------
 // A JSON value that keeps object keys in file order and keeps duplicates, so that a
-// duplicated object name is an error instead of silently replacing the first.
+// duplicated name or field is an error instead of silently replacing the first.
 
 #[derive(Clone, Debug)]
 enum Json {
@@ -343,17 +367,29 @@ impl Parser<'_> {
         }
     }
 
-    fn entries<'j>(&self, v: &'j Json, loc: &str) -> R<&'j [(String, Json)]> {
+    /// A key given twice anywhere in the file (an object's name, or a field such as two
+    /// `radius` in one ball) is an error: JSON parsers disagree on which copy wins.
+    fn unique_keys(&self, v: &Json, loc: &str) -> R<()> {
+        let at = |k: &str| if loc.is_empty() { k.to_string() } else { format!("{loc}.{k}") };
         match v {
             Json::Object(kv) => {
                 let mut seen = std::collections::HashSet::with_capacity(kv.len());
-                for (k, _) in kv {
+                for (k, x) in kv {
                     if !seen.insert(k.as_str()) {
-                        return self.err(&format!("{loc}.{k}"), format!("duplicate name '{k}'"));
+                        return self.err(&at(k), format!("duplicate name '{k}'"));
                     }
+                    self.unique_keys(x, &at(k))?;
                 }
-                Ok(kv)
+                Ok(())
             }
+            Json::Array(a) => a.iter().enumerate().try_for_each(|(i, x)| self.unique_keys(x, &format!("{loc}[{i}]"))),
+            _ => Ok(()),
+        }
+    }
+
+    fn entries<'j>(&self, v: &'j Json, loc: &str) -> R<&'j [(String, Json)]> {
+        match v {
+            Json::Object(kv) => Ok(kv),
             other => self.err(loc, format!("expected an object, got {}", other.kind())),
         }
     }

@@ -302,10 +302,16 @@ fn load_levels(spec: &str) -> Result<Vec<vtools::Level>, String> {
     Ok(levels)
 }
 
+/// A level file in the authors' schema (its bytes: text that is not UTF-8 is named as such).
+fn read_level_file(path: &str) -> Result<vtools::Level, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {path}: {e}"))?;
+    vtools::Level::from_bytes(path, &bytes).map_err(|e| e.to_string())
+}
+
 /// A built-in level id, or the path of a level file in the authors' schema.
 fn load_level(arg: &str) -> Result<vtools::Level, String> {
     if arg.ends_with(".json") {
-        vtools::Level::from_json(arg, &read(Path::new(arg))?).map_err(|e| e.to_string())
+        read_level_file(arg)
     } else {
         catalog::load(arg).map_err(|e| e.to_string())
     }
@@ -348,7 +354,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 }
             }
             for f in files {
-                let level = vtools::Level::from_json(f, &read(Path::new(f))?).map_err(|e| e.to_string())?;
+                let level = read_level_file(f)?;
                 rows.push((level.id.clone(), "file".to_string(), None, describe(&level)));
             }
             if *json {

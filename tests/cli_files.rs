@@ -29,6 +29,28 @@ fn basic_copy(dir: &std::path::Path, id: &str) -> String {
 }
 
 #[test]
+fn a_level_file_that_is_not_utf8_is_named_with_the_place_of_its_first_bad_byte() {
+    let dir = scratch("latin1");
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/levels/original/Basic.json")).unwrap();
+    // "Get the red ball" with an e-acute saved as Latin-1 (one byte, 0xe9).
+    let at = text.find("red ball").unwrap() + 1;
+    let bytes = [&text.as_bytes()[..at], &[0xe9], &text.as_bytes()[at + 1..]].concat();
+    let path = dir.join("Latin1.json");
+    std::fs::write(&path, bytes).unwrap();
+    let file = path.display().to_string();
+    for cmd in [vec!["levels", &file], vec!["run", &file, "obj1", "90", "400"], vec!["grid", &file, "--step", "100"]] {
+        let (ok, _, err) = vtools(&cmd);
+        assert!(!ok, "{cmd:?} accepted it");
+        let column = at + 1;
+        assert!(
+            err.contains(&file)
+                && err.contains(&format!("not UTF-8 text: byte {at} (line 1, column {column}) is 0xe9")),
+            "{cmd:?}: {err}"
+        );
+    }
+}
+
+#[test]
 fn grid_refuses_a_step_that_would_never_end() {
     for (step, says) in [("1e-20", "more than 1000000"), ("0", "positive"), ("NaN", "positive")] {
         let (ok, _, err) = vtools(&["grid", "Basic", "--step", step]);

@@ -3,7 +3,7 @@
 //! that parses also simulates 20 s (with no tool, and with a tool at a generated point) without
 //! a panic, a non-finite pose or more physics steps than the horizon allows.
 //!
-//! `VTOOLS_FUZZ_CASES` sets the number of generated cases per property (default 300; the long
+//! `VTOOLS_FUZZ_CASES` sets the number of generated cases per property (default 1000; the long
 //! local run in the README uses 100000).
 #![cfg(not(target_arch = "wasm32"))]
 
@@ -151,10 +151,22 @@ enum TextDamage {
     DuplicateKey,
     /// 100,000 nested arrays where a value was.
     DeepNesting(usize),
+    /// Bytes that are not UTF-8 (a stray Latin-1 byte, a lone continuation byte, a cut
+    /// multi-byte sequence) inserted at a character boundary.
+    NotUtf8(usize, u8),
     None,
 }
 
-fn damage(text: &str, d: &TextDamage) -> String {
+fn damage(text: &str, d: &TextDamage) -> Vec<u8> {
+    if let TextDamage::NotUtf8(n, k) = d {
+        let at = floor_char(text, n % text.len().max(1));
+        let bad: &[u8] = [&[0xe9u8][..], &[0x80], &[0xe2, 0x82], &[0xff, 0xfe], &[0xc0, 0xaf]][*k as usize % 5];
+        return [&text.as_bytes()[..at], bad, &text.as_bytes()[at..]].concat();
+    }
+    damage_text(text, d).into_bytes()
+}
+
+fn damage_text(text: &str, d: &TextDamage) -> String {
     match d {
         TextDamage::Truncate(n) => text[..floor_char(text, n % text.len().max(1))].to_string(),
         TextDamage::BadNumber(n, k) => {
@@ -202,7 +214,7 @@ fn damage(text: &str, d: &TextDamage) -> String {
             let at = colon + 1;
             format!("{}{}{}{}", &text[..at], "[".repeat(100_000), "]".repeat(100_000), skip_value(&text[at..]))
         }
-        TextDamage::None => text.to_string(),
+        TextDamage::None | TextDamage::NotUtf8(..) => text.to_string(),
     }
 }
 
@@ -245,13 +257,50 @@ fn text_damage() -> impl Strategy<Value = TextDamage> {
         2 => (any::<usize>(), any::<u8>()).prop_map(|(n, k)| TextDamage::BadNumber(n, k)),
         1 => Just(TextDamage::DuplicateKey),
         1 => any::<usize>().prop_map(TextDamage::DeepNesting),
+        1 => (any::<usize>(), any::<u8>()).prop_map(|(n, k)| TextDamage::NotUtf8(n, k)),
     ]
 }
 
-/// Parses `text` as `file`: a level, or an error that names the file and a place in it.
-fn parse(file: &str, text: &str) -> Result<Option<Level>, TestCaseError> {
+/// Whether a parser location (`world.objects.Ball.radius`, `toolNames[1]`, `tools.obj1[0][2]`)
+/// names a place in the document `v`: every step exists, except that the last may be the
+/// missing field the error is about. `(file)` and `(top level)` name the whole file.
+fn names_a_place(v: &Value, loc: &str) -> bool {
+    if loc.starts_with('(') {
+        return true;
+    }
+    let mut steps: Vec<Result<&str, usize>> = Vec::new();
+    for seg in loc.split('.') {
+        let (key, idx) = seg.split_once('[').map_or((seg, ""), |(k, r)| (k, r));
+        if !key.is_empty() {
+            steps.push(Ok(key));
+        }
+        for i in idx.split(['[', ']']).filter(|s| !s.is_empty()) {
+            match i.parse() {
+                Ok(i) => steps.push(Err(i)),
+                Err(_) => return false,
+            }
+        }
+    }
+    let mut node = v;
+    for (k, step) in steps.iter().enumerate() {
+        let next = match step {
+            Ok(key) => node.get(*key),
+            Err(i) => node.get(*i),
+        };
+        match next {
+            Some(n) => node = n,
+            None => return k + 1 == steps.len(),
+        }
+    }
+    true
+}
+
+/// Parses the bytes of `file`: a level, or an error that names the file and a place in it.
+/// `doc` is the document the bytes were written from, when they still are one (no damage to
+/// the text): then the place must be in it.
+fn parse(file: &str, bytes: &[u8], doc: Option<&Value>) -> Result<Option<Level>, TestCaseError> {
     let t0 = Instant::now();
-    let r = Level::from_json(file, text);
+    let r = Level::from_bytes(file, bytes);
     let dt = t0.elapsed();
     prop_assert!(dt < PARSE_BOUND, "parsing took {dt:?}");
     match r {
@@ -260,6 +309,12 @@ fn parse(file: &str, text: &str) -> Result<Option<Level>, TestCaseError> {
             let msg = e.to_string();
             prop_assert!(msg.starts_with(&format!("{file}: ")), "the error names the file: {msg}");
             prop_assert!(!e.location.is_empty() && !e.message.is_empty(), "a place and a reason: {msg}");
+            if std::str::from_utf8(bytes).is_err() {
+                prop_assert!(e.location == "(file)" && e.message.contains("not UTF-8"), "{msg}");
+            }
+            if let Some(doc) = doc {
+                prop_assert!(names_a_place(doc, &e.location), "'{}' is not a place in the file: {msg}", e.location);
+            }
             Ok(None)
         }
     }
@@ -312,7 +367,8 @@ fn mutated_levels_parse_or_name_the_place_and_accepted_ones_simulate() {
         let mut v = value.clone();
         mutate(&mut v, &path, &m);
         let text = damage(&serde_json::to_string_pretty(&v).unwrap(), &d);
-        match parse(file, &text)? {
+        let doc = matches!(d, TextDamage::None).then_some(&v);
+        match parse(file, &text, doc)? {
             Some(level) => {
                 accepted.set(accepted.get() + 1);
                 simulates(&level, None)?;
@@ -373,4 +429,13 @@ fn hostile_files_are_refused_by_name_quickly() {
         let msg = r.map(|_| "accepted".to_string()).unwrap_or_else(|e| e.to_string());
         assert!(msg.starts_with("hostile.json: ") && msg.contains(place), "{what}: {msg}");
     }
+    // A file saved as Latin-1: the first byte that is not UTF-8 is named by line and column.
+    let text = serde_json::to_string_pretty(&base).unwrap().replace("Get the red", "Get the r\u{e9}d");
+    let at = text.find('\u{e9}').unwrap();
+    let line = text[..at].matches('\n').count() + 1;
+    let column = at - text[..at].rfind('\n').map_or(0, |i| i + 1) + 1;
+    let latin1: Vec<u8> = text.chars().map(|c| c as u32 as u8).collect();
+    let e = Level::from_bytes("latin1.json", &latin1).unwrap_err();
+    assert_eq!(e.location, "(file)");
+    assert!(e.message.contains(&format!("line {line}, column {column}")) && e.message.contains("0xe9"), "{e}");
 }

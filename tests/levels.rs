@@ -152,6 +152,11 @@ fn duplicate_names() {
     let e = Level::from_json("dup.json", &text).unwrap_err();
     assert_eq!(e.location, "world.objects.Ball");
     assert!(e.message.contains("duplicate name 'Ball'"), "{e}");
+    // A field given twice: which copy wins differs between JSON parsers, so neither does.
+    let text = catalog::entry("Basic").unwrap().json.replacen("\"radius\": ", "\"radius\": 3, \"radius\": ", 1);
+    let e = Level::from_json("dupfield.json", &text).unwrap_err();
+    assert!(e.location.starts_with("world.objects.") && e.location.ends_with(".radius"), "{e}");
+    assert!(e.message.contains("duplicate name 'radius'"), "{e}");
     let mut v = basic();
     v["toolNames"] = json!(["obj1", "obj1", "obj3"]);
     assert_rejected(v, "toolNames[1]", "duplicate tool name 'obj1'");
