@@ -6,7 +6,7 @@
 //! is left out and counted. Generated mutations of the published files and generated lines
 //! never panic and give rows or an error naming a line at or after the mutation. Large files
 //! stream: `replay`, `compare` and `merge` of a file many times the size of the published ones
-//! use about the memory they use on those (peak RSS from `/usr/bin/time -v`).
+//! use about the memory they use on those (peak RSS: the child's `VmHWM` in `/proc`).
 //!
 //! `VTOOLS_FUZZ_CASES` sets the number of generated cases per property (default 200 and 300);
 //! `VTOOLS_BIG_CSV_MB` the size of each large input (default 32; e.g. 1024 for the 1 GB run).
@@ -662,14 +662,42 @@ fn write_big(path: &Path, header: &str, bytes: u64, whole: u64, mut row: impl Fn
     n
 }
 
-/// Runs the CLI under `/usr/bin/time -v`: success, stdout, stderr, peak RSS in kB, seconds.
-fn timed(args: &[&str]) -> Option<(bool, String, String, u64, f64)> {
+/// Runs the CLI: success, stdout, stderr, peak RSS in kB, seconds. The peak is the child's
+/// `VmHWM` (its own high-water mark since exec), read every 2 ms while it runs: the rusage of a
+/// spawned child also counts this test process's memory from before the exec.
+fn timed(args: &[&str]) -> (bool, String, String, u64, f64) {
+    use std::io::Read;
     let start = std::time::Instant::now();
-    let out = Command::new("/usr/bin/time").arg("-v").arg(env!("CARGO_BIN_EXE_vtools")).args(args).output().ok()?;
-    let secs = start.elapsed().as_secs_f64();
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    let rss = err.lines().find_map(|l| l.trim().strip_prefix("Maximum resident set size (kbytes): "))?;
-    Some((out.status.success(), String::from_utf8_lossy(&out.stdout).to_string(), err.clone(), rss.parse().ok()?, secs))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vtools"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            r.read_to_end(&mut v).unwrap();
+            String::from_utf8_lossy(&v).into_owned()
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().unwrap()));
+    let err = drain(Box::new(child.stderr.take().unwrap()));
+    let status_file = format!("/proc/{}/status", child.id());
+    let mut peak_kb = 0u64;
+    let status = loop {
+        // The high-water mark only grows, so the last read is at most 2 ms behind the end.
+        if let Ok(text) = std::fs::read_to_string(&status_file) {
+            let hwm = text.lines().find_map(|l| l.strip_prefix("VmHWM:")).map(|v| v.trim().trim_end_matches(" kB"));
+            peak_kb = peak_kb.max(hwm.and_then(|v| v.parse().ok()).unwrap_or(0));
+        }
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    };
+    assert!(peak_kb > 0, "no VmHWM read for {args:?} (is /proc mounted?)");
+    (status.success(), out.join().unwrap(), err.join().unwrap(), peak_kb, start.elapsed().as_secs_f64())
 }
 
 /// The rows of a published file (no header), as a repeating source.
@@ -679,10 +707,6 @@ fn body(text: &str) -> Vec<String> {
 
 #[test]
 fn large_files_stream_in_bounded_memory() {
-    if !Path::new("/usr/bin/time").exists() {
-        eprintln!("large_files_stream_in_bounded_memory: no /usr/bin/time here; skipped");
-        return;
-    }
     let mb = big_mb();
     let bytes = mb << 20;
     // Growth allowed over the same command on the published files: at most half the file, and
@@ -697,10 +721,10 @@ fn large_files_stream_in_bounded_memory() {
     let mut report = Vec::new();
     let mut check = |what: &str, small: Vec<String>, big: Vec<String>, path: &Path| -> (String, String) {
         let a: Vec<&str> = small.iter().map(|s| s.as_str()).collect();
-        let (ok, _, err, base, _) = timed(&a).expect("/usr/bin/time -v works");
+        let (ok, _, err, base, _) = timed(&a);
         assert!(ok, "{what} on the published files: {err}");
         let a: Vec<&str> = big.iter().map(|s| s.as_str()).collect();
-        let (ok, out, err, peak, secs) = timed(&a).unwrap();
+        let (ok, out, err, peak, secs) = timed(&a);
         assert!(ok, "{what}: {err}");
         let size = std::fs::metadata(path).unwrap().len();
         let line = format!(
