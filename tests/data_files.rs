@@ -437,6 +437,14 @@ fn cli_merge_streams_sorted_shards_sorts_others_and_reports_bad_rows() {
     assert!(ok, "{err}");
     assert!(!err.contains("sorting in memory"), "{err}");
     assert_eq!(std::fs::read_to_string(&out).unwrap(), want);
+    // A BOM, quoted fields, columns in another order and an extra column: the same output.
+    for (i, s) in sorted.iter().enumerate() {
+        std::fs::write(&paths[i], bom(&extra_column(&quoted(&reversed(s))))).unwrap();
+    }
+    std::fs::remove_file(&out).unwrap();
+    let (ok, _, err) = merge(&[]);
+    assert!(ok, "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), want);
     // Shards in another order are sorted in memory, to the same file.
     for (i, s) in raw.iter().enumerate() {
         std::fs::write(&paths[i], s).unwrap();
