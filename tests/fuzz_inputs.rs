@@ -11,7 +11,7 @@ use proptest::test_runner::{Config, TestRunner};
 use serde_json::{json, Map, Value};
 use vtools::agent::{Agent, AgentConfig, Model};
 use vtools::placement::PlacementChecker;
-use vtools::simulate::{simulate_checked, Action};
+use vtools::simulate::{simulate_checked, simulate_recorded, Action};
 use vtools::{catalog, PhysicsConfig};
 
 fn runner(default_cases: u32) -> TestRunner {
@@ -122,15 +122,19 @@ fn keys_of(v: Value) -> Vec<String> {
 fn physics_configs_are_accepted_or_refused_by_field_name_and_accepted_ones_run() {
     let keys = keys_of(serde_json::to_value(PhysicsConfig::default()).unwrap());
     let level = catalog::load("Basic").unwrap();
-    let checker = PlacementChecker::new(&level);
     let counts = std::cell::Cell::new((0usize, 0usize));
     let r = runner(300).run(&config_json(keys), |v| {
         let text = v.to_string();
         match PhysicsConfig::from_json(&text) {
             Ok(cfg) => {
-                // Bounded: at most horizon/tick ticks; a solution still simulates to an outcome.
-                let o = simulate_checked(&checker, &level, Some(&Action::new("obj2", 82.0, 416.0)), &cfg, None);
+                // Bounded: at most horizon/tick ticks; a solution still simulates to an outcome,
+                // with a finite pose for every body at every tick.
+                let (o, traj) = simulate_recorded(&level, Some(&Action::new("obj2", 82.0, 416.0)), &cfg, 1);
                 prop_assert!(o.time_s.is_finite(), "{text}: {o:?}");
+                for (k, f) in traj.frames.iter().enumerate() {
+                    let bad = f.iter().position(|p| !(p.x.is_finite() && p.y.is_finite() && p.angle.is_finite()));
+                    prop_assert!(bad.is_none(), "{text}: {} at frame {k}", traj.names[bad.unwrap_or(0)]);
+                }
                 counts.set((counts.get().0 + 1, counts.get().1));
             }
             Err(e) => {
