@@ -24,6 +24,7 @@ const KEY_ORDER = ['name', 'type', 'color', 'density', 'friction', 'elasticity',
   'vertices', 'polys', 'points', 'width', 'innerColor', 'outerColor'];
 const GOAL_TYPES = ['SpecificInGoal', 'ManyInGoal', 'AnyInGoal', 'SpecificTouch'];
 const PLACED = 'PLACED';
+const WARN_COLOR = '#d97000'; // warnings on the scene and in the lists (errors: red)
 
 const BASIC_TOOLS = {
   obj1: [[[-30, -15], [-30, 15], [30, 15], [0, -15]]],
@@ -681,26 +682,39 @@ export class Studio {
   }
 
   showWarnings() {
-    const key = this.warnings.join('\n');
+    const key = this.warnings.map((w) => `${w.kind}:${w.name}:${w.field}:${w.text}`).join('\n');
     if (key === this.shownWarnings) return;
     this.shownWarnings = key;
-    this.warnEl.replaceChildren(...this.warnings.map((t) => el('li', {}, t)));
+    this.warnEl.replaceChildren(...this.warnings.map((w) => el('li', { dataset: { kind: w.kind, name: w.name, field: w.field } }, w.text, ' ',
+      el('button', { type: 'button', class: 'link', onclick: () => this.select({ kind: w.kind, name: w.name }) }, `Select ${w.name}`))));
+    this.markInvalid();
   }
 
-  /** Warnings the parser does not give: things that are allowed but probably not meant. */
+  /** Warnings the parser does not give: things that are allowed but probably not meant. Each
+   * names its object (`kind`, `name`) and, where one is to blame, the field (`field`). */
   lint() {
     const out = [];
     const { width, height } = sceneOf(this.doc);
+    const geomKey = (o) => ({ Ball: 'position', Compound: 'polys', Container: 'points' })[o.type] ?? 'vertices';
     for (const [kind, bag] of [['object', this.doc.world.objects], ['block', this.doc.world.blocks]]) {
       for (const [name, o] of entries(bag)) {
         const b = bbox(o);
         if (!b || name.startsWith('_')) continue;
-        if (b.x1 < 0 || b.y1 < 0 || b.x0 > width || b.y0 > height) out.push(`${name} is outside the scene.`);
-        else if (b.x0 < -1 || b.y0 < -1 || b.x1 > width + 1 || b.y1 > height + 1) out.push(`${name} is partly outside the scene.`);
-        if (kind === 'object' && o.type === 'Goal' && num(o.density) !== 0 && o.density !== undefined) out.push(`${name}: a Goal is always static (its density is ignored).`);
+        const field = kind === 'block' ? 'vertices' : geomKey(o);
+        if (b.x1 < 0 || b.y1 < 0 || b.x0 > width || b.y0 > height) out.push({ kind, name, field, text: `${name} is outside the scene.` });
+        else if (b.x0 < -1 || b.y0 < -1 || b.x1 > width + 1 || b.y1 > height + 1) out.push({ kind, name, field, text: `${name} is partly outside the scene.` });
+        if (kind === 'object' && o.type === 'Goal' && num(o.density) !== 0 && o.density !== undefined) {
+          out.push({ kind, name, field: 'density', text: `${name}: a Goal is always static (its density is ignored).` });
+        }
       }
     }
-    if (this.noTool && this.noTool.json === this.json && this.noTool.solved) out.push('The level is solved without placing any tool.');
+    if (this.noTool && this.noTool.json === this.json && this.noTool.solved) {
+      // The object the goal condition is about (the region itself for ManyInGoal and AnyInGoal).
+      const g = this.doc.world.gcond;
+      const name = typeof g?.obj === 'string' ? g.obj : String(g?.goal ?? '');
+      const how = typeof g?.obj === 'string' ? `${g.obj} ${g.type === 'SpecificTouch' ? 'touches' : 'reaches'} ${g.goal} by itself` : `${g?.goal} is satisfied by itself`;
+      out.push({ kind: 'object', name, field: '', text: `The level is solved without placing any tool (${how}).` });
+    }
     return out;
   }
 
@@ -727,8 +741,15 @@ export class Studio {
 
   markInvalid() {
     const w = this.validation.where;
+    const warned = (kind, name) => this.warnings.some((x) => x.kind === kind && x.name === name);
     for (const li of this.listEl.children) {
       li.classList.toggle('invalid', !!w && li.dataset.kind === w.kind && li.dataset.name === w.name);
+      li.classList.toggle('warning', warned(li.dataset.kind, li.dataset.name));
+    }
+    // The selection's fields a warning blames (amber), beside the error's field (red).
+    const blamed = this.sel ? this.warnings.filter((x) => x.field && x.kind === this.sel.kind && x.name === this.sel.name).map((x) => x.field) : [];
+    for (const f of this.root.querySelectorAll('[data-scope="item"] [data-field]')) {
+      f.classList.toggle('warning', f.dataset.field.split(' ').some((k) => blamed.includes(k)));
     }
     for (const f of this.root.querySelectorAll('[data-field]')) {
       const scope = f.closest('[data-scope]')?.dataset.scope ?? '';
@@ -1025,19 +1046,26 @@ export class Studio {
     if (!this.dirty && !this.docChanged) return;
     const t0 = performance.now();
     this.guard(() => {
-      if (this.docChanged) {
-        const prev = this.scene;
-        this.scene = sceneOf(this.doc);
-        if (prev && (prev.width !== this.scene.width || prev.height !== this.scene.height)) this.layout();
-        this.view.setScene(this.scene);
-        this.validate();
-        if (this.op) this.syncPanel();
-        this.docChanged = false;
-      }
+      this.refresh();
       this.draw();
     });
     this.dirty = false;
     if (this.op) record(this.stats.work, performance.now() - t0);
+  }
+
+  /** Rebuilds the scene and validates the document if it changed since the last frame.
+   * Export, Play, Watch and the map call it too: an edit committed by the click itself (a
+   * field's change event fires on blur) must not go out on the previous frame's verdict. */
+  refresh() {
+    if (!this.docChanged) return;
+    const prev = this.scene;
+    this.scene = sceneOf(this.doc);
+    if (prev && (prev.width !== this.scene.width || prev.height !== this.scene.height)) this.layout();
+    this.view.setScene(this.scene);
+    this.validate();
+    if (this.op) this.syncPanel();
+    this.docChanged = false;
+    this.dirty = true;
   }
 
   draw() {
@@ -1070,6 +1098,26 @@ export class Studio {
       const [kind, ...rest] = this.hoverName.split(':');
       const o = find(kind, rest.join(':'));
       if (o) this.outline(ctx, o, 'rgba(240,168,28,0.7)', 1.5 * px * dpr);
+    }
+    // Warned objects: solid amber (the error's outline is dashed red, the selection's box
+    // dashed orange); one wholly outside the scene gets a band on the nearest edge instead.
+    for (const x of this.warnings) {
+      const o = find(x.kind, x.name);
+      const it = this.item({ kind: x.kind, name: x.name });
+      const b = bbox(it);
+      if (!b) continue;
+      if (b.x1 < 0 || b.y1 < 0 || b.x0 > W || b.y0 > H) {
+        const band = 5 * px * dpr, len = 6 * px * dpr;
+        const cx = Math.min(W, Math.max(0, b.x0)), cx1 = Math.min(W, Math.max(0, b.x1));
+        const cy = Math.min(H, Math.max(0, b.y0)), cy1 = Math.min(H, Math.max(0, b.y1));
+        const x0 = b.x1 < 0 ? 0 : b.x0 > W ? W - band : Math.min(cx, W - len);
+        const y0 = b.y1 < 0 ? 0 : b.y0 > H ? H - band : Math.min(cy, H - len);
+        const w1 = b.x1 < 0 || b.x0 > W ? band : Math.max(len, cx1 - cx);
+        const h1 = b.y1 < 0 || b.y0 > H ? band : Math.max(len, cy1 - cy);
+        ctx.fillStyle = WARN_COLOR;
+        ctx.fillRect(x0, y0, w1, h1);
+      } else if (o) this.outline(ctx, o, WARN_COLOR, 3 * px * dpr);
+      else this.outlineRaw(ctx, it, WARN_COLOR, 3 * px * dpr);
     }
     const w = this.validation.where;
     if (w && (w.kind === 'object' || w.kind === 'block')) {
@@ -1458,6 +1506,7 @@ export class Studio {
   // ----- export and trying the level -------------------------------------------------------
 
   exportFile() {
+    this.refresh();
     if (!this.validation.ok) {
       this.flash('The level is invalid: fix the error before exporting.');
       return null;
@@ -1475,7 +1524,11 @@ export class Studio {
    * in localStorage under a key of its own and read as `?levelUrl=studio-level/FILE` there
    * (see `hook`; the pages' Content-Security-Policy allows no blob: or data: fetches). */
   tryIt(watch) {
-    if (!this.validation.ok) return null;
+    this.refresh();
+    if (!this.validation.ok) {
+      this.flash('The level is invalid: fix the error before trying it.');
+      return null;
+    }
     const key = `${Date.now().toString(36)}${Math.random().toString(36).slice(2, 8)}`;
     try {
       // Keep the last few, so that reloading a recent Play tab still works.
@@ -1523,7 +1576,12 @@ export class Studio {
   }
 
   runMap() {
-    if (!this.validation.ok || this.job) return;
+    this.refresh();
+    if (!this.validation.ok) {
+      this.flash('The level is invalid: fix the error before computing its map.');
+      return;
+    }
+    if (this.job) return;
     const step = Number(this.mapStep.value);
     if (!(step > 0)) throw new Error('the grid step must be positive');
     const file = this.file, json = this.text();

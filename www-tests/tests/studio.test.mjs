@@ -283,6 +283,220 @@ test('an invalid edit is shown, highlighted and blocks export; paste and undo re
   }
 });
 
+test('Export, Play, Watch and the map validate an edit the click itself commits', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1&level=Basic');
+    await clickAt(page, 100, 215);
+    assert.equal(await selected(page), 'Ball');
+    let downloads = 0, tabs = 0;
+    page.on('download', () => { downloads++; });
+    env.context.on('page', () => { tabs++; });
+    // Typed but not committed: the click on Export blurs the field, whose change event edits
+    // the document just before the click; no frame has validated that edit yet.
+    await page.fill('#studio-props [data-key="radius"]', '0');
+    await page.click('#studio-export');
+    await page.waitForTimeout(300);
+    assert.equal((await obj(page, 'Ball')).radius, 0, 'the blur committed the value');
+    assert.equal(downloads, 0, 'nothing invalid is exported');
+    assert.equal(await valid(page), 'invalid');
+    assert.equal(await page.textContent('#studio-error'), 'Basic.json: world.objects.Ball.radius: radius must be positive, got 0');
+    assert.match(await page.textContent('#studio-flash'), /invalid/);
+    // The edit and the click in one task, so that no frame can come between them (the click
+    // above may or may not get one): each button must validate first.
+    for (const id of ['studio-export', 'studio-play', 'studio-watch', 'studio-map-run']) {
+      await page.keyboard.press('Control+z');
+      await settle(page);
+      assert.equal(await valid(page), 'valid', `${id}: undone`);
+      const r = await page.evaluate((id) => {
+        const s = window.vtools.studio;
+        const input = document.querySelector('#studio-props [data-key="radius"]');
+        input.value = '0';
+        input.dispatchEvent(new Event('change'));
+        const before = s.validation.ok;
+        document.getElementById(id).click();
+        return { before, after: s.validation.ok, radius: s.doc.world.objects.Ball.radius, job: !!s.job, map: !!s.map };
+      }, id);
+      assert.deepEqual(r, { before: true, after: false, radius: 0, job: false, map: false }, id);
+      assert.equal(await page.textContent('#studio-error'), 'Basic.json: world.objects.Ball.radius: radius must be positive, got 0', id);
+    }
+    await page.waitForTimeout(300);
+    assert.equal(downloads, 0, 'no download');
+    assert.equal(tabs, 0, 'no Play or Watch tab');
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+/** The RGB of the studio canvas' backing-store pixel under world point (x, y). */
+async function studioPixel(page, x, y) {
+  return page.evaluate(([x, y]) => {
+    const c = document.getElementById('studio-canvas');
+    const s = window.vtools.studio.scene;
+    const px = Math.min(c.width - 1, Math.floor((x * c.width) / s.width)), py = Math.min(c.height - 1, Math.floor(((s.height - y) * c.height) / s.height));
+    return Array.from(c.getContext('2d').getImageData(px, py, 1, 1).data.slice(0, 3));
+  }, [x, y]);
+}
+/** Near the warnings' amber (#d97000; the selection's box is #f0a81c, the error's red #d3261d). */
+const amber = ([r, g, b]) => Math.abs(r - 0xd9) < 25 && Math.abs(g - 0x70) < 25 && b < 40;
+/** Waits until the page has drawn its latest change. */
+const drawn = (page) => page.waitForFunction(() => !window.vtools.studio.docChanged && !window.vtools.studio.dirty, null, { polling: 'raf' });
+const warnings = (page) => page.$$eval('#studio-warnings li', (ls) => ls.map((l) => ({ ...l.dataset, text: l.firstChild.textContent })));
+
+test('warnings name their object and field and are highlighted in amber', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    await settle(page);
+    assert.deepEqual(await warnings(page), []);
+    // An object outside the scene: the ball moved to x = -100 through the panel.
+    await clickAt(page, 100, 400);
+    assert.equal(await selected(page), 'Ball');
+    const edge = await studioPixel(page, 1, 400);
+    assert.ok(!amber(edge), `the left edge before: ${edge}`);
+    await page.fill('#studio-props [data-key="x"]', '-100');
+    await page.press('#studio-props [data-key="x"]', 'Enter');
+    await settle(page);
+    assert.equal(await valid(page), 'valid', 'a warning does not block');
+    assert.deepEqual(await warnings(page), [{ kind: 'object', name: 'Ball', field: 'position', text: 'Ball is outside the scene.' }]);
+    assert.deepEqual(await page.$$eval('#studio-list li.warning', (ls) => ls.map((l) => l.dataset.name)), ['Ball'], 'marked in the list');
+    assert.equal(await page.$('#studio-list li.invalid'), null, 'not as an error');
+    assert.ok(await page.$('#studio-props .field.warning [data-key="position"]'), 'the position field is marked');
+    assert.ok(await page.$('#studio-props .field.warning [data-key="x"]'), 'the x field is marked');
+    assert.equal(await page.$('#studio-props .field.warning [data-key="radius"]'), null, 'the radius is not to blame');
+    await drawn(page);
+    const band = await studioPixel(page, 1, 400);
+    assert.ok(amber(band), `an amber band on the scene's left edge, level with the ball: ${band}`);
+    assert.ok(!amber(await studioPixel(page, 1, 200)), 'only there');
+    await page.screenshot({ path: path.join(OUT, 'warning-outside.png') });
+    await page.evaluate(() => document.activeElement.blur());
+    await page.keyboard.press('Escape');
+    assert.equal(await selected(page), null);
+    await page.click('#studio-warnings li button');
+    assert.equal(await selected(page), 'Ball', 'the warning selects its object');
+    await page.keyboard.press('Control+z');
+    await settle(page);
+    assert.deepEqual(await warnings(page), []);
+    assert.equal(await page.$('#studio-list li.warning'), null);
+
+    // A level solved without any tool: the ball over the goal (found by the worker's run).
+    await page.fill('#studio-props [data-key="x"]', '505');
+    await page.press('#studio-props [data-key="x"]', 'Enter');
+    await page.evaluate(() => document.activeElement.blur());
+    await page.keyboard.press('Escape');
+    await drawn(page);
+    const rim = await studioPixel(page, 520, 400);
+    assert.ok(!amber(rim), `the ball's rim before: ${rim}`);
+    await page.waitForSelector('#studio-warnings li', { timeout: 30000 });
+    assert.deepEqual(await warnings(page), [{ kind: 'object', name: 'Ball', field: '',
+      text: 'The level is solved without placing any tool (Ball reaches Goal by itself).' }]);
+    assert.deepEqual(await page.$$eval('#studio-list li.warning', (ls) => ls.map((l) => l.dataset.name)), ['Ball']);
+    await drawn(page);
+    const rim2 = await studioPixel(page, 520, 400);
+    assert.ok(amber(rim2), `an amber outline on the ball: ${rim2}`);
+    await page.screenshot({ path: path.join(OUT, 'warning-notool.png') });
+    assert.equal(await valid(page), 'valid');
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+test('every kind of object is added, resized, rotated, duplicated and deleted through the UI', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    const names0 = await page.evaluate(() => Object.keys(window.vtools.studio.doc.world.objects));
+    const snap = (v) => Math.round(v / 10) * 10;
+    for (const [btn, kind, type] of [['ball', 'object', 'Ball'], ['poly', 'object', 'Poly'], ['compound', 'object', 'Compound'],
+      ['container', 'object', 'Container'], ['goal', 'object', 'Goal'], ['block', 'block', undefined]]) {
+      await page.click(`#studio-add-${btn}`);
+      const name = await selected(page);
+      const item = (n = name) => page.evaluate(([k, n]) => structuredClone(window.vtools.studio.item({ kind: k, name: n }) ?? null), [kind, n]);
+      const handles = (n = name) => page.evaluate(([k, n]) => {
+        const s = window.vtools.studio;
+        return s.handles(s.item({ kind: k, name: n }));
+      }, [kind, n]);
+      const box = async (n) => { const h = (await handles(n))[0]; return [h.x, h.y, h.ax, h.ay]; };
+      const o0 = await item();
+      assert.ok(o0, `${btn}: added as ${name}`);
+      assert.equal(o0.type, type, name);
+      await settle(page);
+      assert.equal(await valid(page), 'valid', `${name}: valid as added`);
+      // Resize by the top-right corner, 22 px up and right: it snaps to the grid.
+      const [x0, y0, x1, y1] = await box();
+      await drag(page, [x1, y1], [x1 + 22, y1 + 22]);
+      const o1 = await item();
+      if (type === 'Ball') {
+        assert.deepEqual([o1.position, o1.radius], [o0.position, snap(o0.radius + 22)], `${name}: the radius`);
+      } else {
+        assert.deepEqual(await box(), [x0, y0, snap(x1 + 22), snap(y1 + 22)], `${name}: resized from the opposite corner`);
+      }
+      // Rotate by the round handle (balls have none: a circle's rotation is not in the schema).
+      const rot = (await handles()).find((h) => h.kind === 'rotate');
+      if (type === 'Ball') assert.equal(rot, undefined, 'no rotate handle on a ball');
+      else {
+        await drag(page, [rot.x, rot.y], [rot.x - 40, rot.y - 2]);
+        assert.notDeepEqual(await item(), o1, `${name}: rotated`);
+      }
+      await settle(page);
+      assert.equal(await valid(page), 'valid', `${name}: valid after resize and rotation`);
+      // Duplicate (Ctrl+D): a copy 10 px right and down, selected.
+      const o2 = await item();
+      const b2 = await box();
+      await page.keyboard.press('Control+d');
+      const copy = await selected(page);
+      assert.notEqual(copy, name, `${name}: the copy has a name of its own`);
+      assert.deepEqual(await item(), o2, `${name}: the original is unchanged`);
+      const c = await item(copy);
+      assert.equal(c.type, type);
+      const bc = await box(copy), want = [b2[0] + 10, b2[1] - 10, b2[2] + 10, b2[3] - 10];
+      assert.ok(bc.every((v, i) => Math.abs(v - want[i]) < 0.011), `${copy}: offset by (10, -10): ${bc} vs ${want}`);
+      // Delete: the copy, then the original (picked in the list).
+      await page.keyboard.press('Delete');
+      assert.equal(await item(copy), null, `${copy}: deleted`);
+      assert.equal(await selected(page), null);
+      await page.click(`#studio-list li[data-kind="${kind}"][data-name="${name}"] button`);
+      assert.equal(await selected(page), name);
+      await page.keyboard.press('Delete');
+      assert.equal(await item(), null, `${name}: deleted`);
+      assert.deepEqual(await page.evaluate(() => [Object.keys(window.vtools.studio.doc.world.objects), Object.keys(window.vtools.studio.doc.world.blocks)]),
+        [names0, []], `after ${name}: the level as it started`);
+    }
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+test('snapping moves in whole grid steps; without it, to the exact pixel', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    assert.equal(await page.isChecked('#studio-snap'), true, 'snap is on by default');
+    // Selected first: selecting scrolls the panel into view, which can move the page (and the
+    // canvas under the pointer) by a few px.
+    await clickAt(page, 100, 400);
+    assert.equal(await selected(page), 'Ball');
+    await drag(page, [100, 400], [113, 407]);
+    assert.deepEqual((await obj(page, 'Ball')).position, [110, 410], 'snap on: whole 10 px steps');
+    await page.keyboard.press('Control+z');
+    assert.deepEqual((await obj(page, 'Ball')).position, [100, 400]);
+    await page.click('#studio-snap');
+    assert.equal(await page.evaluate(() => window.vtools.studio.snap), false);
+    await drag(page, [100, 400], [113, 407]);
+    assert.deepEqual((await obj(page, 'Ball')).position, [113, 407], 'snap off: the exact pixel');
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
 test('every shipped level round-trips through the editor with the same simulation digests', async (t) => {
   const env = await launch({ viewport: { width: 1280, height: 900 } });
   const dir = path.join(OUT, 'roundtrip');
