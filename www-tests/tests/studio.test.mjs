@@ -11,7 +11,8 @@ import { execFile, execFileSync } from 'node:child_process';
 import { promisify } from 'node:util';
 import { readFile, mkdir } from 'node:fs/promises';
 import path from 'node:path';
-import { launch, open, waitReady, nativeVtools, artifact, percentile, ARTIFACTS, REPO } from './helpers.mjs';
+import { launch, open, waitReady, nativeVtools, artifact, percentile, selectTool, clickWorld, waitRunEnd, ARTIFACTS, REPO } from './helpers.mjs';
+import { configure } from './watch-helpers.mjs';
 
 const OUT = path.join(ARTIFACTS, 'studio');
 const execFileP = promisify(execFile);
@@ -70,6 +71,21 @@ async function pooled(jobs, n = 2) {
     }
   }));
   return out;
+}
+
+/** Whether `tool` at (x, y) on `file` solves, by `vtools run`, there and 1 px off in each
+ * direction (a click lands within a px of the point it aims at). */
+async function solvesAround(file, { tool, x, y }) {
+  const around = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [-1, -1], [1, -1], [-1, 1]];
+  const outs = await Promise.all(around.map(([dx, dy]) => nativeRun(file, tool, x + dx, y + dy)));
+  return outs.every((o) => o.outcome.status === 'solved');
+}
+
+/** Places `tool` at (x, y) on a game page (free play, Play tab, experiment) and waits for the run. */
+async function placeAndWait(page, { tool, x, y }) {
+  await selectTool(page, tool);
+  await clickWorld(page, x, y);
+  return waitRunEnd(page, 60000);
 }
 
 async function runMap(page, step) {
@@ -179,8 +195,28 @@ test('a level built from blank by pointer and keyboard, exported, equals the CLI
     }
     assert.equal(at.size, map.n * 3);
     assert.deepEqual(mismatches, []);
+
+    // The other commands that take a level file.
+    const vt = (args) => execFileP(nativeVtools(), args, { cwd: REPO, maxBuffer: 1 << 26 }).then((r) => r.stdout);
+    const listed = JSON.parse(await vt(['levels', '--json', file]));
+    assert.deepEqual(listed.map((l) => [l.id, l.group, l.tools.map((x) => x.name)]), [['Shelf', 'file', ['obj1', 'obj2', 'obj3']]], 'vtools levels FILE');
+    const agentLines = (await vt(['agent', file, '--seed', '0'])).trim().split('\n');
+    const events = agentLines.map((l) => JSON.parse(l));
+    assert.ok(events.some((e) => e.event === 'action' && doc.toolNames.includes(e.tool)), 'vtools agent FILE places a tool');
+    assert.ok(['solved', 'gave_up'].includes(events.at(-1).event), `vtools agent ends the run: ${agentLines.at(-1)}`);
+    const runsCsv = path.join(OUT, 'eval-Shelf.csv');
+    await vt(['eval', '--levels', file, '--runs', '3', '--seed', '0', '--out', runsCsv]);
+    const evalRows = (await readFile(runsCsv, 'utf8')).trim().split('\n');
+    assert.equal(evalRows[0], 'Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY');
+    assert.deepEqual([...new Set(evalRows.slice(1).map((l) => l.split(',')[0]))], ['Shelf'], 'vtools eval --levels FILE');
+    assert.deepEqual([...new Set(evalRows.slice(1).map((l) => l.split(',')[1]))].sort(), ['0', '1', '2'], 'three runs');
+    t.diagnostic(`vtools on Shelf.json: levels ok; agent ${events.length} events, ${events.filter((e) => e.event === 'action').length} placements, then ${events.at(-1).event}; eval 3 runs, ${evalRows.length - 1} rows`);
     t.diagnostic(`Shelf at ${step} px: ${JSON.stringify(map.summary)} (= vtools grid on the file, all ${rows.length} points)`);
     report.shelf = { step, summary: map.summary, points: rows.length, native: nat, mapMs: map.ms };
+    // A known solution for the other consumers (found with `vtools grid Shelf.json --step 10`:
+    // the diamond dropped on the ball pushes it off the shelf).
+    const sol = { tool: 'obj2', x: 110, y: 480 };
+    assert.ok(await solvesAround(file, sol), 'vtools run: the known solution solves, also 1 px off');
 
     // Autosave: a reload of ?edit=1 brings the work back.
     await page.reload();
@@ -194,12 +230,45 @@ test('a level built from blank by pointer and keyboard, exported, equals the CLI
     await waitReady(play);
     assert.equal(await play.textContent('#goal-text'), doc.sucText);
     assert.equal(await play.$$eval('button.tool', (b) => b.length), 3);
+    assert.equal(await placeAndWait(play, sol), 'solved', 'Play: the known solution solves the edited level');
     await play.close();
-    // Watch the model: the same file in the model's view.
+    // Watch the model: the same file in the model's view; its first placement is the native
+    // agent's on the exported file (seed 0, default parameters).
     const [watch] = await Promise.all([env.context.waitForEvent('page'), page.click('#studio-watch')]);
     await waitReady(watch);
     assert.ok(await watch.isVisible('#watch'), 'watch mode opened');
+    await watch.waitForSelector('#watch-panel[data-state="idle"]', { timeout: 30000 });
+    await configure(watch, { model: 'ssup', seed: 0 });
+    await watch.click('#watch-start');
+    await watch.waitForFunction(() => window.vtools.watch.attempts().length >= 1, null, { timeout: 120000, polling: 100 });
+    const first = (await watch.evaluate(() => window.vtools.watch.attempts()))[0];
+    const nativeFirst = agentLines.map((l) => JSON.parse(l)).find((e) => e.event === 'action');
+    assert.deepEqual([first.tool, first.x, first.y], [nativeFirst.tool, nativeFirst.x, nativeFirst.y], 'Watch: the model placed a tool, as vtools agent does');
     await watch.close();
+
+    // Free play on the exported file (?levelUrl=, from the page's server) and the experiment
+    // with the file in its levels list: each loads it and the known solution solves.
+    await env.context.route('**/study/Shelf.json', (r) => r.fulfill({ contentType: 'application/json', body: text }));
+    await env.context.route('**/shelf-config.json', (r) => r.fulfill({ contentType: 'application/json',
+      body: JSON.stringify({ levels: [{ url: 'study/Shelf.json' }], shuffle: false, intro: null }) }));
+    const free = await env.context.newPage();
+    await free.goto(`${env.base}?levelUrl=study/Shelf.json`);
+    await waitReady(free);
+    assert.equal(await free.getAttribute('#scene', 'data-level'), 'Shelf');
+    assert.equal(await free.textContent('#goal-text'), doc.sucText);
+    assert.equal(await placeAndWait(free, sol), 'solved', 'free play: solved');
+    await free.close();
+    const study = await env.context.newPage();
+    await study.goto(`${env.base}?experiment=1&config=shelf-config.json&participant=shelf-p1`);
+    await waitReady(study);
+    await study.click('#consent-yes');
+    await study.click('#instructions-start');
+    await study.waitForSelector('#progress[data-order="1"]');
+    assert.equal(await study.getAttribute('#scene', 'data-level'), 'Shelf');
+    assert.equal(await placeAndWait(study, sol), 'solved', 'experiment: solved');
+    const logged = await study.evaluate(() => window.vtools.rows());
+    assert.deepEqual(logged.map((r) => [r.Trial, r.Tool, r.SuccessPlace]), [['Shelf', sol.tool, true]]);
+    await study.close();
     assert.deepEqual(env.errors.map(String), []);
   } finally {
     await env.close();
@@ -536,12 +605,17 @@ test('every shipped level round-trips through the editor with the same simulatio
   }
 });
 
-test('the solution map of Basic at 10 px equals vtools grid, in under 60 s', async (t) => {
+test('the solution map of Basic at 10 px equals vtools grid on the exported file, in under 60 s', async (t) => {
   const env = await launch({ viewport: { width: 1280, height: 900 } });
   try {
     const { page } = env;
     await open(env, '?edit=1&level=Basic');
-    const nativeP = execFileP(nativeVtools(), ['grid', 'Basic', '--json', '--points', path.join(OUT, 'grid-Basic.csv')], { cwd: REPO, maxBuffer: 1 << 26 });
+    // The CLI reads the file the studio exports (its id, Basic, is the file name's).
+    await mkdir(OUT, { recursive: true });
+    const file = path.join(OUT, 'Basic.json');
+    const { name } = await exportTo(page, file);
+    assert.equal(name, 'Basic.json');
+    const nativeP = execFileP(nativeVtools(), ['grid', file, '--json', '--points', path.join(OUT, 'grid-Basic.csv')], { cwd: REPO, maxBuffer: 1 << 26 });
     // The CLI first (the machine has 2 cores: timing the page while it runs would halve them).
     const { stdout } = await nativeP;
     const nat = JSON.parse(stdout.trim().split('\n').at(-1)).levels.Basic;
