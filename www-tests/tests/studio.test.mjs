@@ -1,9 +1,11 @@
 // The level studio (?edit=1, web/studio.js) in Chromium: a level built from blank by pointer
-// and keyboard, exported and checked against the native CLI; every shipped level round-trips
-// through the editor to a file whose simulation digests equal the original's; an invalid edit
-// is shown and blocks export; the solution map of an original level at 10 px equals
-// `vtools grid`; Play opens the edited file in free play; frame times while dragging on the
-// largest level. Screenshots in artifacts/studio/, numbers in artifacts/studio/report.json.
+// and keyboard, exported and read by the native CLI, free play, the experiment, Play and Watch;
+// every shipped level round-trips through the editor to a file whose simulation digests equal
+// the original's; an invalid edit is shown and blocks export, also when the click commits it;
+// warnings are highlighted; every object kind through the toolbar, handles and keys; snapping;
+// the solution map of Basic at 10 px equals `vtools grid` on the exported file; frame times
+// while dragging on the largest level. Screenshots in artifacts/studio/, numbers in
+// artifacts/studio/report.json.
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
