@@ -1,9 +1,11 @@
 // The level studio (?edit=1, web/studio.js) in Chromium: a level built from blank by pointer
-// and keyboard, exported and checked against the native CLI; every shipped level round-trips
-// through the editor to a file whose simulation digests equal the original's; an invalid edit
-// is shown and blocks export; the solution map of an original level at 10 px equals
-// `vtools grid`; Play opens the edited file in free play; frame times while dragging on the
-// largest level. Screenshots in artifacts/studio/, numbers in artifacts/studio/report.json.
+// and keyboard, exported and read by the native CLI, free play, the experiment, Play and Watch;
+// every shipped level round-trips through the editor to a file whose simulation digests equal
+// the original's; an invalid edit is shown and blocks export, also when the click commits it;
+// warnings are highlighted; every object kind through the toolbar, handles and keys; snapping;
+// the solution map of Basic at 10 px equals `vtools grid` on the exported file; frame times
+// while dragging on the largest level. Screenshots in artifacts/studio/, numbers in
+// artifacts/studio/report.json.
 
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
@@ -11,7 +13,8 @@ import { execFile, execFileSync } from 'node:child_process';
 import { promisify } from 'node:util';
 import { readFile, mkdir } from 'node:fs/promises';
 import path from 'node:path';
-import { launch, open, waitReady, nativeVtools, artifact, percentile, ARTIFACTS, REPO } from './helpers.mjs';
+import { launch, open, waitReady, nativeVtools, artifact, percentile, selectTool, clickWorld, waitRunEnd, ARTIFACTS, REPO } from './helpers.mjs';
+import { configure } from './watch-helpers.mjs';
 
 const OUT = path.join(ARTIFACTS, 'studio');
 const execFileP = promisify(execFile);
@@ -70,6 +73,21 @@ async function pooled(jobs, n = 2) {
     }
   }));
   return out;
+}
+
+/** Whether `tool` at (x, y) on `file` solves, by `vtools run`, there and 1 px off in each
+ * direction (a click lands within a px of the point it aims at). */
+async function solvesAround(file, { tool, x, y }) {
+  const around = [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1], [1, 1], [-1, -1], [1, -1], [-1, 1]];
+  const outs = await Promise.all(around.map(([dx, dy]) => nativeRun(file, tool, x + dx, y + dy)));
+  return outs.every((o) => o.outcome.status === 'solved');
+}
+
+/** Places `tool` at (x, y) on a game page (free play, Play tab, experiment) and waits for the run. */
+async function placeAndWait(page, { tool, x, y }) {
+  await selectTool(page, tool);
+  await clickWorld(page, x, y);
+  return waitRunEnd(page, 60000);
 }
 
 async function runMap(page, step) {
@@ -179,8 +197,28 @@ test('a level built from blank by pointer and keyboard, exported, equals the CLI
     }
     assert.equal(at.size, map.n * 3);
     assert.deepEqual(mismatches, []);
+
+    // The other commands that take a level file.
+    const vt = (args) => execFileP(nativeVtools(), args, { cwd: REPO, maxBuffer: 1 << 26 }).then((r) => r.stdout);
+    const listed = JSON.parse(await vt(['levels', '--json', file]));
+    assert.deepEqual(listed.map((l) => [l.id, l.group, l.tools.map((x) => x.name)]), [['Shelf', 'file', ['obj1', 'obj2', 'obj3']]], 'vtools levels FILE');
+    const agentLines = (await vt(['agent', file, '--seed', '0'])).trim().split('\n');
+    const events = agentLines.map((l) => JSON.parse(l));
+    assert.ok(events.some((e) => e.event === 'action' && doc.toolNames.includes(e.tool)), 'vtools agent FILE places a tool');
+    assert.ok(['solved', 'gave_up'].includes(events.at(-1).event), `vtools agent ends the run: ${agentLines.at(-1)}`);
+    const runsCsv = path.join(OUT, 'eval-Shelf.csv');
+    await vt(['eval', '--levels', file, '--runs', '3', '--seed', '0', '--out', runsCsv]);
+    const evalRows = (await readFile(runsCsv, 'utf8')).trim().split('\n');
+    assert.equal(evalRows[0], 'Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY');
+    assert.deepEqual([...new Set(evalRows.slice(1).map((l) => l.split(',')[0]))], ['Shelf'], 'vtools eval --levels FILE');
+    assert.deepEqual([...new Set(evalRows.slice(1).map((l) => l.split(',')[1]))].sort(), ['0', '1', '2'], 'three runs');
+    t.diagnostic(`vtools on Shelf.json: levels ok; agent ${events.length} events, ${events.filter((e) => e.event === 'action').length} placements, then ${events.at(-1).event}; eval 3 runs, ${evalRows.length - 1} rows`);
     t.diagnostic(`Shelf at ${step} px: ${JSON.stringify(map.summary)} (= vtools grid on the file, all ${rows.length} points)`);
     report.shelf = { step, summary: map.summary, points: rows.length, native: nat, mapMs: map.ms };
+    // A known solution for the other consumers (found with `vtools grid Shelf.json --step 10`:
+    // the diamond dropped on the ball pushes it off the shelf).
+    const sol = { tool: 'obj2', x: 110, y: 480 };
+    assert.ok(await solvesAround(file, sol), 'vtools run: the known solution solves, also 1 px off');
 
     // Autosave: a reload of ?edit=1 brings the work back.
     await page.reload();
@@ -194,12 +232,45 @@ test('a level built from blank by pointer and keyboard, exported, equals the CLI
     await waitReady(play);
     assert.equal(await play.textContent('#goal-text'), doc.sucText);
     assert.equal(await play.$$eval('button.tool', (b) => b.length), 3);
+    assert.equal(await placeAndWait(play, sol), 'solved', 'Play: the known solution solves the edited level');
     await play.close();
-    // Watch the model: the same file in the model's view.
+    // Watch the model: the same file in the model's view; its first placement is the native
+    // agent's on the exported file (seed 0, default parameters).
     const [watch] = await Promise.all([env.context.waitForEvent('page'), page.click('#studio-watch')]);
     await waitReady(watch);
     assert.ok(await watch.isVisible('#watch'), 'watch mode opened');
+    await watch.waitForSelector('#watch-panel[data-state="idle"]', { timeout: 30000 });
+    await configure(watch, { model: 'ssup', seed: 0 });
+    await watch.click('#watch-start');
+    await watch.waitForFunction(() => window.vtools.watch.attempts().length >= 1, null, { timeout: 120000, polling: 100 });
+    const first = (await watch.evaluate(() => window.vtools.watch.attempts()))[0];
+    const nativeFirst = agentLines.map((l) => JSON.parse(l)).find((e) => e.event === 'action');
+    assert.deepEqual([first.tool, first.x, first.y], [nativeFirst.tool, nativeFirst.x, nativeFirst.y], 'Watch: the model placed a tool, as vtools agent does');
     await watch.close();
+
+    // Free play on the exported file (?levelUrl=, from the page's server) and the experiment
+    // with the file in its levels list: each loads it and the known solution solves.
+    await env.context.route('**/study/Shelf.json', (r) => r.fulfill({ contentType: 'application/json', body: text }));
+    await env.context.route('**/shelf-config.json', (r) => r.fulfill({ contentType: 'application/json',
+      body: JSON.stringify({ levels: [{ url: 'study/Shelf.json' }], shuffle: false, intro: null }) }));
+    const free = await env.context.newPage();
+    await free.goto(`${env.base}?levelUrl=study/Shelf.json`);
+    await waitReady(free);
+    assert.equal(await free.getAttribute('#scene', 'data-level'), 'Shelf');
+    assert.equal(await free.textContent('#goal-text'), doc.sucText);
+    assert.equal(await placeAndWait(free, sol), 'solved', 'free play: solved');
+    await free.close();
+    const study = await env.context.newPage();
+    await study.goto(`${env.base}?experiment=1&config=shelf-config.json&participant=shelf-p1`);
+    await waitReady(study);
+    await study.click('#consent-yes');
+    await study.click('#instructions-start');
+    await study.waitForSelector('#progress[data-order="1"]');
+    assert.equal(await study.getAttribute('#scene', 'data-level'), 'Shelf');
+    assert.equal(await placeAndWait(study, sol), 'solved', 'experiment: solved');
+    const logged = await study.evaluate(() => window.vtools.rows());
+    assert.deepEqual(logged.map((r) => [r.Trial, r.Tool, r.SuccessPlace]), [['Shelf', sol.tool, true]]);
+    await study.close();
     assert.deepEqual(env.errors.map(String), []);
   } finally {
     await env.close();
@@ -283,6 +354,220 @@ test('an invalid edit is shown, highlighted and blocks export; paste and undo re
   }
 });
 
+test('Export, Play, Watch and the map validate an edit the click itself commits', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1&level=Basic');
+    await clickAt(page, 100, 215);
+    assert.equal(await selected(page), 'Ball');
+    let downloads = 0, tabs = 0;
+    page.on('download', () => { downloads++; });
+    env.context.on('page', () => { tabs++; });
+    // Typed but not committed: the click on Export blurs the field, whose change event edits
+    // the document just before the click; no frame has validated that edit yet.
+    await page.fill('#studio-props [data-key="radius"]', '0');
+    await page.click('#studio-export');
+    await page.waitForTimeout(300);
+    assert.equal((await obj(page, 'Ball')).radius, 0, 'the blur committed the value');
+    assert.equal(downloads, 0, 'nothing invalid is exported');
+    assert.equal(await valid(page), 'invalid');
+    assert.equal(await page.textContent('#studio-error'), 'Basic.json: world.objects.Ball.radius: radius must be positive, got 0');
+    assert.match(await page.textContent('#studio-flash'), /invalid/);
+    // The edit and the click in one task, so that no frame can come between them (the click
+    // above may or may not get one): each button must validate first.
+    for (const id of ['studio-export', 'studio-play', 'studio-watch', 'studio-map-run']) {
+      await page.keyboard.press('Control+z');
+      await settle(page);
+      assert.equal(await valid(page), 'valid', `${id}: undone`);
+      const r = await page.evaluate((id) => {
+        const s = window.vtools.studio;
+        const input = document.querySelector('#studio-props [data-key="radius"]');
+        input.value = '0';
+        input.dispatchEvent(new Event('change'));
+        const before = s.validation.ok;
+        document.getElementById(id).click();
+        return { before, after: s.validation.ok, radius: s.doc.world.objects.Ball.radius, job: !!s.job, map: !!s.map };
+      }, id);
+      assert.deepEqual(r, { before: true, after: false, radius: 0, job: false, map: false }, id);
+      assert.equal(await page.textContent('#studio-error'), 'Basic.json: world.objects.Ball.radius: radius must be positive, got 0', id);
+    }
+    await page.waitForTimeout(300);
+    assert.equal(downloads, 0, 'no download');
+    assert.equal(tabs, 0, 'no Play or Watch tab');
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+/** The RGB of the studio canvas' backing-store pixel under world point (x, y). */
+async function studioPixel(page, x, y) {
+  return page.evaluate(([x, y]) => {
+    const c = document.getElementById('studio-canvas');
+    const s = window.vtools.studio.scene;
+    const px = Math.min(c.width - 1, Math.floor((x * c.width) / s.width)), py = Math.min(c.height - 1, Math.floor(((s.height - y) * c.height) / s.height));
+    return Array.from(c.getContext('2d').getImageData(px, py, 1, 1).data.slice(0, 3));
+  }, [x, y]);
+}
+/** Near the warnings' amber (#d97000; the selection's box is #f0a81c, the error's red #d3261d). */
+const amber = ([r, g, b]) => Math.abs(r - 0xd9) < 25 && Math.abs(g - 0x70) < 25 && b < 40;
+/** Waits until the page has drawn its latest change. */
+const drawn = (page) => page.waitForFunction(() => !window.vtools.studio.docChanged && !window.vtools.studio.dirty, null, { polling: 'raf' });
+const warnings = (page) => page.$$eval('#studio-warnings li', (ls) => ls.map((l) => ({ ...l.dataset, text: l.firstChild.textContent })));
+
+test('warnings name their object and field and are highlighted in amber', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    await settle(page);
+    assert.deepEqual(await warnings(page), []);
+    // An object outside the scene: the ball moved to x = -100 through the panel.
+    await clickAt(page, 100, 400);
+    assert.equal(await selected(page), 'Ball');
+    const edge = await studioPixel(page, 1, 400);
+    assert.ok(!amber(edge), `the left edge before: ${edge}`);
+    await page.fill('#studio-props [data-key="x"]', '-100');
+    await page.press('#studio-props [data-key="x"]', 'Enter');
+    await settle(page);
+    assert.equal(await valid(page), 'valid', 'a warning does not block');
+    assert.deepEqual(await warnings(page), [{ kind: 'object', name: 'Ball', field: 'position', text: 'Ball is outside the scene.' }]);
+    assert.deepEqual(await page.$$eval('#studio-list li.warning', (ls) => ls.map((l) => l.dataset.name)), ['Ball'], 'marked in the list');
+    assert.equal(await page.$('#studio-list li.invalid'), null, 'not as an error');
+    assert.ok(await page.$('#studio-props .field.warning [data-key="position"]'), 'the position field is marked');
+    assert.ok(await page.$('#studio-props .field.warning [data-key="x"]'), 'the x field is marked');
+    assert.equal(await page.$('#studio-props .field.warning [data-key="radius"]'), null, 'the radius is not to blame');
+    await drawn(page);
+    const band = await studioPixel(page, 1, 400);
+    assert.ok(amber(band), `an amber band on the scene's left edge, level with the ball: ${band}`);
+    assert.ok(!amber(await studioPixel(page, 1, 200)), 'only there');
+    await page.screenshot({ path: path.join(OUT, 'warning-outside.png') });
+    await page.evaluate(() => document.activeElement.blur());
+    await page.keyboard.press('Escape');
+    assert.equal(await selected(page), null);
+    await page.click('#studio-warnings li button');
+    assert.equal(await selected(page), 'Ball', 'the warning selects its object');
+    await page.keyboard.press('Control+z');
+    await settle(page);
+    assert.deepEqual(await warnings(page), []);
+    assert.equal(await page.$('#studio-list li.warning'), null);
+
+    // A level solved without any tool: the ball over the goal (found by the worker's run).
+    await page.fill('#studio-props [data-key="x"]', '505');
+    await page.press('#studio-props [data-key="x"]', 'Enter');
+    await page.evaluate(() => document.activeElement.blur());
+    await page.keyboard.press('Escape');
+    await drawn(page);
+    const rim = await studioPixel(page, 520, 400);
+    assert.ok(!amber(rim), `the ball's rim before: ${rim}`);
+    await page.waitForSelector('#studio-warnings li', { timeout: 30000 });
+    assert.deepEqual(await warnings(page), [{ kind: 'object', name: 'Ball', field: '',
+      text: 'The level is solved without placing any tool (Ball reaches Goal by itself).' }]);
+    assert.deepEqual(await page.$$eval('#studio-list li.warning', (ls) => ls.map((l) => l.dataset.name)), ['Ball']);
+    await drawn(page);
+    const rim2 = await studioPixel(page, 520, 400);
+    assert.ok(amber(rim2), `an amber outline on the ball: ${rim2}`);
+    await page.screenshot({ path: path.join(OUT, 'warning-notool.png') });
+    assert.equal(await valid(page), 'valid');
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+test('every kind of object is added, resized, rotated, duplicated and deleted through the UI', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    const names0 = await page.evaluate(() => Object.keys(window.vtools.studio.doc.world.objects));
+    const snap = (v) => Math.round(v / 10) * 10;
+    for (const [btn, kind, type] of [['ball', 'object', 'Ball'], ['poly', 'object', 'Poly'], ['compound', 'object', 'Compound'],
+      ['container', 'object', 'Container'], ['goal', 'object', 'Goal'], ['block', 'block', undefined]]) {
+      await page.click(`#studio-add-${btn}`);
+      const name = await selected(page);
+      const item = (n = name) => page.evaluate(([k, n]) => structuredClone(window.vtools.studio.item({ kind: k, name: n }) ?? null), [kind, n]);
+      const handles = (n = name) => page.evaluate(([k, n]) => {
+        const s = window.vtools.studio;
+        return s.handles(s.item({ kind: k, name: n }));
+      }, [kind, n]);
+      const box = async (n) => { const h = (await handles(n))[0]; return [h.x, h.y, h.ax, h.ay]; };
+      const o0 = await item();
+      assert.ok(o0, `${btn}: added as ${name}`);
+      assert.equal(o0.type, type, name);
+      await settle(page);
+      assert.equal(await valid(page), 'valid', `${name}: valid as added`);
+      // Resize by the top-right corner, 22 px up and right: it snaps to the grid.
+      const [x0, y0, x1, y1] = await box();
+      await drag(page, [x1, y1], [x1 + 22, y1 + 22]);
+      const o1 = await item();
+      if (type === 'Ball') {
+        assert.deepEqual([o1.position, o1.radius], [o0.position, snap(o0.radius + 22)], `${name}: the radius`);
+      } else {
+        assert.deepEqual(await box(), [x0, y0, snap(x1 + 22), snap(y1 + 22)], `${name}: resized from the opposite corner`);
+      }
+      // Rotate by the round handle (balls have none: a circle's rotation is not in the schema).
+      const rot = (await handles()).find((h) => h.kind === 'rotate');
+      if (type === 'Ball') assert.equal(rot, undefined, 'no rotate handle on a ball');
+      else {
+        await drag(page, [rot.x, rot.y], [rot.x - 40, rot.y - 2]);
+        assert.notDeepEqual(await item(), o1, `${name}: rotated`);
+      }
+      await settle(page);
+      assert.equal(await valid(page), 'valid', `${name}: valid after resize and rotation`);
+      // Duplicate (Ctrl+D): a copy 10 px right and down, selected.
+      const o2 = await item();
+      const b2 = await box();
+      await page.keyboard.press('Control+d');
+      const copy = await selected(page);
+      assert.notEqual(copy, name, `${name}: the copy has a name of its own`);
+      assert.deepEqual(await item(), o2, `${name}: the original is unchanged`);
+      const c = await item(copy);
+      assert.equal(c.type, type);
+      const bc = await box(copy), want = [b2[0] + 10, b2[1] - 10, b2[2] + 10, b2[3] - 10];
+      assert.ok(bc.every((v, i) => Math.abs(v - want[i]) < 0.011), `${copy}: offset by (10, -10): ${bc} vs ${want}`);
+      // Delete: the copy, then the original (picked in the list).
+      await page.keyboard.press('Delete');
+      assert.equal(await item(copy), null, `${copy}: deleted`);
+      assert.equal(await selected(page), null);
+      await page.click(`#studio-list li[data-kind="${kind}"][data-name="${name}"] button`);
+      assert.equal(await selected(page), name);
+      await page.keyboard.press('Delete');
+      assert.equal(await item(), null, `${name}: deleted`);
+      assert.deepEqual(await page.evaluate(() => [Object.keys(window.vtools.studio.doc.world.objects), Object.keys(window.vtools.studio.doc.world.blocks)]),
+        [names0, []], `after ${name}: the level as it started`);
+    }
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
+test('snapping moves in whole grid steps; without it, to the exact pixel', async () => {
+  const env = await launch({ viewport: { width: 1280, height: 900 } });
+  try {
+    const { page } = env;
+    await open(env, '?edit=1');
+    assert.equal(await page.isChecked('#studio-snap'), true, 'snap is on by default');
+    // Selected first: selecting scrolls the panel into view, which can move the page (and the
+    // canvas under the pointer) by a few px.
+    await clickAt(page, 100, 400);
+    assert.equal(await selected(page), 'Ball');
+    await drag(page, [100, 400], [113, 407]);
+    assert.deepEqual((await obj(page, 'Ball')).position, [110, 410], 'snap on: whole 10 px steps');
+    await page.keyboard.press('Control+z');
+    assert.deepEqual((await obj(page, 'Ball')).position, [100, 400]);
+    await page.click('#studio-snap');
+    assert.equal(await page.evaluate(() => window.vtools.studio.snap), false);
+    await drag(page, [100, 400], [113, 407]);
+    assert.deepEqual((await obj(page, 'Ball')).position, [113, 407], 'snap off: the exact pixel');
+    assert.deepEqual(env.errors.map(String), []);
+  } finally {
+    await env.close();
+  }
+});
+
 test('every shipped level round-trips through the editor with the same simulation digests', async (t) => {
   const env = await launch({ viewport: { width: 1280, height: 900 } });
   const dir = path.join(OUT, 'roundtrip');
@@ -322,12 +607,17 @@ test('every shipped level round-trips through the editor with the same simulatio
   }
 });
 
-test('the solution map of Basic at 10 px equals vtools grid, in under 60 s', async (t) => {
+test('the solution map of Basic at 10 px equals vtools grid on the exported file, in under 60 s', async (t) => {
   const env = await launch({ viewport: { width: 1280, height: 900 } });
   try {
     const { page } = env;
     await open(env, '?edit=1&level=Basic');
-    const nativeP = execFileP(nativeVtools(), ['grid', 'Basic', '--json', '--points', path.join(OUT, 'grid-Basic.csv')], { cwd: REPO, maxBuffer: 1 << 26 });
+    // The CLI reads the file the studio exports (its id, Basic, is the file name's).
+    await mkdir(OUT, { recursive: true });
+    const file = path.join(OUT, 'Basic.json');
+    const { name } = await exportTo(page, file);
+    assert.equal(name, 'Basic.json');
+    const nativeP = execFileP(nativeVtools(), ['grid', file, '--json', '--points', path.join(OUT, 'grid-Basic.csv')], { cwd: REPO, maxBuffer: 1 << 26 });
     // The CLI first (the machine has 2 cores: timing the page while it runs would halve them).
     const { stdout } = await nativeP;
     const nat = JSON.parse(stdout.trim().split('\n').at(-1)).levels.Basic;
