@@ -775,11 +775,17 @@ export class Studio {
 
   // ----- editing operations -------------------------------------------------------------
 
-  select(sel) {
+  /** `reveal: false` leaves the scroll position alone (a drag that selects reveals the panel
+   * when it ends: scrolling at its start moved the canvas under the pointer). */
+  select(sel, { reveal = true } = {}) {
     this.sel = sel && this.item(sel) ? sel : null;
     this.rebuildPanels();
-    if (this.sel) this.propsEl.parentElement.scrollIntoView?.({ block: 'nearest' });
+    if (this.sel && reveal) this.revealPanel();
     this.dirty = true;
+  }
+
+  revealPanel() {
+    this.propsEl.parentElement.scrollIntoView?.({ block: 'nearest' });
   }
 
   /** A new object at the centre of the scene (snapped). */
@@ -957,8 +963,9 @@ export class Studio {
       this.select(null);
       return;
     }
-    if (!this.sel || this.sel.kind !== target.kind || this.sel.name !== target.name) this.select(target);
-    this.beginOp('move', p, {});
+    const fresh = !this.sel || this.sel.kind !== target.kind || this.sel.name !== target.name;
+    if (fresh) this.select(target, { reveal: false });
+    this.beginOp('move', p, { reveal: fresh });
   }
 
   beginOp(kind, p, extra) {
@@ -1030,6 +1037,7 @@ export class Studio {
     if (!op) return;
     this.op = null;
     delete this.canvas.dataset.drag;
+    if (op.reveal && this.sel) this.revealPanel();
     if (!op.moved || JSON.stringify(this.doc) === op.before.json) return;
     this.undoStack.push(op.before);
     if (this.undoStack.length > UNDO_LIMIT) this.undoStack.shift();

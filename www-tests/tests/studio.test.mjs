@@ -550,11 +550,11 @@ test('snapping moves in whole grid steps; without it, to the exact pixel', async
     const { page } = env;
     await open(env, '?edit=1');
     assert.equal(await page.isChecked('#studio-snap'), true, 'snap is on by default');
-    // Selected first: selecting scrolls the panel into view, which can move the page (and the
-    // canvas under the pointer) by a few px.
-    await clickAt(page, 100, 400);
-    assert.equal(await selected(page), 'Ball');
+    // The first drag also selects the ball: the panel it reveals must not move the canvas
+    // under the pointer (it did, by about 4 px, when selecting scrolled at once).
+    assert.equal(await selected(page), null);
     await drag(page, [100, 400], [113, 407]);
+    assert.equal(await selected(page), 'Ball');
     assert.deepEqual((await obj(page, 'Ball')).position, [110, 410], 'snap on: whole 10 px steps');
     await page.keyboard.press('Control+z');
     assert.deepEqual((await obj(page, 'Ball')).position, [100, 400]);
