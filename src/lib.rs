@@ -45,8 +45,9 @@ pub mod simulate;
 pub mod store;
 pub mod world;
 
+// Public so tests/wasm_inputs.rs can call the exports with arbitrary `JsValue`s.
 #[cfg(target_arch = "wasm32")]
-mod wasm;
+pub mod wasm;
 
 pub use catalog::{CatalogError, Group};
 pub use level::{Level, LevelError};
