@@ -18,13 +18,14 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import http from 'node:http';
 import { mkdtemp, rm, readFile, writeFile } from 'node:fs/promises';
-import { readFileSync, readdirSync, existsSync } from 'node:fs';
+import { readFileSync, readdirSync } from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
 import { serve } from '../server.mjs';
 import {
-  WEB, ARTIFACTS, waitReady, selectTool, clickWorld, worldToClient, rows, nativeRun, nativeReplay, artifact, percentile,
+  WEB, waitReady, selectTool, clickWorld, worldToClient, rows, nativeRun, nativeReplay, artifact, percentile,
+  measureLevelFrames,
 } from './helpers.mjs';
 import { toCSV, ROW_COLUMNS } from '../../web/log.js';
 import { protocolSequence } from '../../web/prng.js';
@@ -210,9 +211,10 @@ async function place(page, spots, tool, i, placed, { reset = true } = {}) {
   assert.equal(row.Tool, tool);
   assert.ok(Math.abs(row.PosX - x) <= 1 && Math.abs(row.PosY - y) <= 1, `placed at (${x}, ${y}), logged (${row.PosX}, ${row.PosY})`);
   if (reset) {
-    // A run can end (and a solution lock Reset) before the click: then there is nothing to stop.
+    // A run can end before the click (a solution locks Reset; a failure at speed 20 can reset
+    // itself within the click's latency on a loaded machine): then there is nothing to stop.
     await page.click('#reset-btn', { timeout: 2000 }).catch(async (e) => {
-      if ((await page.getAttribute('#stage', 'data-phase')) !== 'solved') throw e;
+      if (!['solved', 'idle'].includes(await page.getAttribute('#stage', 'data-phase'))) throw e;
     });
   } else {
     await page.waitForFunction(() => ['solved', 'idle'].includes(document.getElementById('stage').dataset.phase),
@@ -519,6 +521,11 @@ test('a results server that fails, answers late or closes the connection ends wi
   }
 });
 
+/** The levels of the soak's baseline: Intro and the first five of the participant's sequence. */
+const BASELINE_LEVELS = (sequence) => ['Intro', ...sequence.slice(0, 5)];
+/** The soak's frame-interval p95 may exceed the baseline's by one 60 Hz frame (16.7 ms). */
+const P95_LIMIT = (baseP95) => baseP95 + 16.7;
+
 /** JS heap in use after forced garbage collection (CDP). */
 async function heapAfterGc(cdp) {
   for (let i = 0; i < 3; i++) await cdp.send('HeapProfiler.collectGarbage');
@@ -535,6 +542,17 @@ test('soak: the whole protocol at speed 20 with 300 placements loses no row; hea
     site.configs.soak = { levels: 'protocol', intro: 'Intro', timeLimitS: 1, speed: 20, autoResetMs: 50,
       resultsUrl: `${site.base}results`, completionCode: 'SOAK-1' };
     const server = (site.results = new FlakyResults());
+    // The baseline: the perf test's measurement (speed 1, the game page) in the same tab on the
+    // soak's first levels, so that the soak's frame times are compared on this machine, now.
+    await page.goto(`${site.base}?level=Intro`);
+    await waitReady(page);
+    const baseline = [];
+    for (const id of BASELINE_LEVELS(sequence)) {
+      const m = await measureLevelFrames(page, id);
+      assert.ok(m.ran > 0.5, `baseline ${id}: physics ran (${m.ran} s of level time)`);
+      baseline.push(...m.intervals);
+    }
+    const baseP95 = percentile(baseline, 95);
     const t0 = Date.now();
     await page.goto(expUrl(site, 'soak', pid));
     await waitReady(page);
@@ -600,17 +618,12 @@ test('soak: the whole protocol at speed 20 with 300 placements loses no row; hea
 
     const docBytes = JSON.stringify(doc).length;
     const growth = heapEnd - heapStart;
-    let perf = null;
-    const perfFile = path.join(ARTIFACTS, 'perf.json');
-    if (existsSync(perfFile)) {
-      const p95s = Object.values(JSON.parse(readFileSync(perfFile, 'utf8'))).map((r) => r.intervalP95);
-      perf = { medianP95: percentile(p95s, 50), maxP95: Math.max(...p95s) };
-    }
     const report = {
       placements: TOTAL, fullRuns, events: doc.events.length, playMs, posts: server.attempts,
       heapStartBytes: heapStart, heapEndBytes: heapEnd, heapGrowthBytes: growth, docJsonBytes: docBytes,
       frames: frames.length, intervalP50: percentile(frames, 50), intervalP95: percentile(frames, 95),
-      intervalMax: Math.max(...frames), workP95: percentile(work, 95), workMax: Math.max(...work), perfTest: perf,
+      intervalMax: Math.max(...frames), workP95: percentile(work, 95), workMax: Math.max(...work),
+      baselineFrames: baseline.length, baselineP50: percentile(baseline, 50), baselineP95: baseP95, p95Limit: P95_LIMIT(baseP95),
       replay: `${rep.agree}/${rep.total}`,
     };
     await artifact('faults/soak.json', JSON.stringify(report, null, 1));
@@ -621,13 +634,15 @@ test('soak: the whole protocol at speed 20 with 300 placements loses no row; hea
       `(${growth >= 0 ? '+' : ''}${(growth / 1024).toFixed(0)} KB; the session's JSON is ${(docBytes / 1024).toFixed(0)} KB, ${doc.events.length} events)`);
     console.log(`soak: frame interval while running p50 ${report.intervalP50.toFixed(1)} ms, p95 ${report.intervalP95.toFixed(1)} ms, ` +
       `max ${report.intervalMax.toFixed(1)} ms over ${frames.length} frames; page work p95 ${report.workP95.toFixed(2)} ms` +
-      (perf ? `; perf test (speed 1): interval p95 median ${perf.medianP95.toFixed(1)} ms, max ${perf.maxP95.toFixed(1)} ms` : ''));
+      `; baseline (the perf test's measurement at speed 1, ${BASELINE_LEVELS(sequence).join(', ')}): p50 ` +
+      `${report.baselineP50.toFixed(1)} ms, p95 ${baseP95.toFixed(1)} ms over ${baseline.length} frames`);
     // Bounded heap: what stays is the session's data (its JSON, a few times over as objects).
     assert.ok(growth < 4 * docBytes + 1024 * 1024, `heap grew by ${growth} bytes (session JSON ${docBytes} bytes)`);
     // The perf test's limits: page work p95 under 8 ms, median interval a 60 Hz frame.
     assert.ok(report.workP95 < 8, `page work p95 ${report.workP95.toFixed(2)} ms`);
     assert.ok(report.intervalP50 < 20, `median frame interval ${report.intervalP50.toFixed(1)} ms`);
-    assert.ok(report.intervalP95 < 40, `frame interval p95 ${report.intervalP95.toFixed(1)} ms`);
+    assert.ok(report.intervalP95 <= report.p95Limit,
+      `frame interval p95 ${report.intervalP95.toFixed(1)} ms, over ${report.p95Limit.toFixed(1)} ms (baseline p95 ${baseP95.toFixed(1)} ms)`);
     assert.deepEqual(env.errors, []);
   } finally {
     await env.close();

@@ -7,7 +7,7 @@
 // on the median frame interval; the interval p95 and maximum are reported.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { launch, open, selectTool, clickWorld, findValidSpot, artifact, percentile } from './helpers.mjs';
+import { launch, open, measureLevelFrames, artifact, percentile } from './helpers.mjs';
 
 const RUN_MS = 1500;
 
@@ -19,33 +19,13 @@ test('frame times while physics runs on every level', async (t) => {
     await open(env, '?level=Intro');
     const ids = await page.$$eval('#level-chooser option', (os) => os.map((o) => o.value));
     for (const id of ids) {
-      await page.selectOption('#level-chooser', id);
-      await page.waitForSelector(`#scene[data-level="${id}"]`);
-      await selectTool(page, 'obj1');
-      const spot = await findValidSpot(page);
-      await page.evaluate(() => window.vtools.player.stats.work.splice(0));
-      await clickWorld(page, spot.x, spot.y);
-      const intervals = await page.evaluate((ms) => new Promise((resolve) => {
-        const out = [];
-        let last = null;
-        const end = performance.now() + ms;
-        const step = (now) => {
-          if (last != null) out.push(now - last);
-          last = now;
-          if (now < end) requestAnimationFrame(step);
-          else resolve(out);
-        };
-        requestAnimationFrame(step);
-      }), RUN_MS);
-      const work = await page.evaluate(() => window.vtools.player.stats.work.slice());
-      const ran = await page.evaluate(() => window.vtools.player.clock);
+      const { intervals, work, ran } = await measureLevelFrames(page, id, { ms: RUN_MS });
       assert.ok(ran > 0.5, `${id}: physics ran (${ran} s of level time)`);
       report[id] = {
         frames: intervals.length,
         intervalP50: percentile(intervals, 50), intervalP95: percentile(intervals, 95), intervalMax: Math.max(...intervals),
         workP95: percentile(work, 95), workMax: Math.max(...work), over50ms: intervals.filter((v) => v > 50).length,
       };
-      await page.click('#reset-btn').catch(() => {});
     }
   } finally {
     await env.close();
