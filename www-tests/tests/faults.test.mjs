@@ -523,8 +523,10 @@ test('a results server that fails, answers late or closes the connection ends wi
 
 /** The levels of the soak's baseline: Intro and the first five of the participant's sequence. */
 const BASELINE_LEVELS = (sequence) => ['Intro', ...sequence.slice(0, 5)];
-/** The soak's frame-interval p95 may exceed the baseline's by one 60 Hz frame (16.7 ms). */
-const P95_LIMIT = (baseP95) => baseP95 + 16.7;
+/** The soak's frame-interval p95 may exceed the baseline's by two 60 Hz frames. Intervals come in
+ * whole frames: one run measured baseline 16.8 ms and soak 33.4 ms (speed 20 under load 5), so
+ * one frame of slack sat 0.1 ms from failing; a soak p95 of 4 frames (66.8 ms) fails. */
+const P95_LIMIT = (baseP95) => baseP95 + 2 * 16.7;
 
 /** JS heap in use after forced garbage collection (CDP). */
 async function heapAfterGc(cdp) {
