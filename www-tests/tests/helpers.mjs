@@ -160,17 +160,9 @@ export async function findValidSpot(page) {
   throw new Error('no valid spot found for the selected tool');
 }
 
-/** The perf test's measurement of one level, on the game page already open in `page`: `tool`
- * placed at the first valid spot, then the intervals between animation frames for `ms` while
- * physics runs, the page's work per frame, and the level time that ran. */
-export async function measureLevelFrames(page, id, { tool = 'obj1', ms = 1500 } = {}) {
-  await page.selectOption('#level-chooser', id);
-  await page.waitForSelector(`#scene[data-level="${id}"]`);
-  await selectTool(page, tool);
-  const spot = await findValidSpot(page);
-  await page.evaluate(() => window.vtools.player.stats.work.splice(0));
-  await clickWorld(page, spot.x, spot.y);
-  const intervals = await page.evaluate((ms) => new Promise((resolve) => {
+/** The intervals (ms) between the page's animation frames for the next `ms`. */
+export function frameIntervals(page, ms) {
+  return page.evaluate((ms) => new Promise((resolve) => {
     const out = [];
     let last = null;
     const end = performance.now() + ms;
@@ -182,6 +174,19 @@ export async function measureLevelFrames(page, id, { tool = 'obj1', ms = 1500 } 
     };
     requestAnimationFrame(step);
   }), ms);
+}
+
+/** The perf test's measurement of one level, on the game page already open in `page`: `tool`
+ * placed at the first valid spot, then the intervals between animation frames for `ms` while
+ * physics runs, the page's work per frame, and the level time that ran. */
+export async function measureLevelFrames(page, id, { tool = 'obj1', ms = 1500 } = {}) {
+  await page.selectOption('#level-chooser', id);
+  await page.waitForSelector(`#scene[data-level="${id}"]`);
+  await selectTool(page, tool);
+  const spot = await findValidSpot(page);
+  await page.evaluate(() => window.vtools.player.stats.work.splice(0));
+  await clickWorld(page, spot.x, spot.y);
+  const intervals = await frameIntervals(page, ms);
   const work = await page.evaluate(() => window.vtools.player.stats.work.slice());
   const ran = await page.evaluate(() => window.vtools.player.clock);
   await page.click('#reset-btn').catch(() => {});

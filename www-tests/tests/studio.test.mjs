@@ -13,7 +13,7 @@ import { execFile, execFileSync } from 'node:child_process';
 import { promisify } from 'node:util';
 import { readFile, mkdir } from 'node:fs/promises';
 import path from 'node:path';
-import { launch, open, waitReady, nativeVtools, artifact, percentile, selectTool, clickWorld, waitRunEnd, ARTIFACTS, REPO } from './helpers.mjs';
+import { launch, open, waitReady, nativeVtools, artifact, percentile, selectTool, clickWorld, waitRunEnd, frameIntervals, ARTIFACTS, REPO } from './helpers.mjs';
 import { configure } from './watch-helpers.mjs';
 
 const OUT = path.join(ARTIFACTS, 'studio');
@@ -697,17 +697,7 @@ test('frame times while dragging on the largest level', async (t) => {
     const a = await w2c(page, start.x, start.y);
     await page.mouse.move(a.x, a.y);
     await page.mouse.down();
-    const intervalsP = page.evaluate(() => new Promise((resolve) => {
-      const out = [];
-      let last = null;
-      const end = performance.now() + 2000;
-      const step = (now) => {
-        if (last != null) out.push(now - last);
-        last = now;
-        if (now < end) requestAnimationFrame(step); else resolve(out);
-      };
-      requestAnimationFrame(step);
-    }));
+    const intervalsP = frameIntervals(page, 2000);
     const t0 = Date.now();
     for (let i = 0; Date.now() - t0 < 2000; i++) {
       const dx = 60 * Math.sin(i / 10), dy = 40 * Math.cos(i / 13);
