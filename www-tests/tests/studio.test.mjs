@@ -4,7 +4,7 @@
 // the original's; an invalid edit is shown and blocks export, also when the click commits it;
 // warnings are highlighted; every object kind through the toolbar, handles and keys; snapping;
 // the solution map of Basic at 10 px equals `vtools grid` on the exported file; frame times
-// while dragging on the largest level. Screenshots in artifacts/studio/, numbers in
+// while dragging on the largest level (p95 under 20 ms). Screenshots in artifacts/studio/, numbers in
 // artifacts/studio/report.json.
 
 import { test } from 'node:test';
@@ -719,6 +719,55 @@ test('frame times while dragging on the largest level', async (t) => {
     // swings from 13 to 34 ms between identical runs (the README gives the measurements).
     assert.ok(r.workP95 < 50, `page work p95 ${r.workP95.toFixed(2)} ms`);
     assert.ok(r.intervalP50 < 20, `median frame interval ${r.intervalP50.toFixed(1)} ms`);
+
+    // The target's measurement: the same drag driven from inside the page, one pointer move per
+    // animation frame for 4 s (~240 frames). Playwright's moves above cross a process boundary
+    // each and ~35 reach the page in 2 s; on 2 cores the harness, the browser process and the
+    // renderer then compete, and that contention, not the page, sets the p95 of so few frames.
+    const inPage = await page.evaluate(async ([start, ms]) => {
+      const s = window.vtools.studio;
+      const c = document.getElementById('studio-canvas');
+      const rc = c.getBoundingClientRect();
+      const cx = rc.left + (start.x * rc.width) / s.scene.width, cy = rc.top + ((s.scene.height - start.y) * rc.height) / s.scene.height;
+      const ev = (type, x, y) => c.dispatchEvent(new PointerEvent(type, {
+        clientX: x, clientY: y, isPrimary: true, pointerId: 1, pointerType: 'mouse', bubbles: true, button: 0, buttons: type === 'pointerup' ? 0 : 1,
+      }));
+      const before = JSON.stringify(s.item());
+      ev('pointerdown', cx, cy);
+      s.stats.work.length = 0;
+      const intervals = [], moved = [];
+      await new Promise((done) => {
+        let last = null, i = 0;
+        const t0 = performance.now();
+        const step = (now) => {
+          if (last != null) intervals.push(now - last);
+          last = now;
+          if (now - t0 > ms) return done();
+          i++;
+          ev('pointermove', cx + 60 * Math.sin(i / 10), cy + 40 * Math.cos(i / 13));
+          requestAnimationFrame(step);
+        };
+        requestAnimationFrame(step);
+      });
+      const work = s.stats.work.slice();
+      const during = JSON.stringify(s.item());
+      ev('pointerup', cx, cy);
+      return { intervals, work, movedObject: during !== before, valid: s.validation.ok };
+    }, [start, 4000]);
+    const q = {
+      frames: inPage.intervals.length, workFrames: inPage.work.length,
+      intervalP50: percentile(inPage.intervals, 50), intervalP95: percentile(inPage.intervals, 95), intervalMax: Math.max(...inPage.intervals),
+      workP50: percentile(inPage.work, 50), workP95: percentile(inPage.work, 95), workMax: Math.max(...inPage.work),
+    };
+    t.diagnostic(`in-page drag on ${largest} (${target.name}), ${q.frames} frames: frame interval p50 ${q.intervalP50.toFixed(1)} ms, ` +
+      `p95 ${q.intervalP95.toFixed(1)} ms, max ${q.intervalMax.toFixed(1)} ms; page work per frame p50 ${q.workP50.toFixed(2)} ms, ` +
+      `p95 ${q.workP95.toFixed(2)} ms, max ${q.workMax.toFixed(2)} ms (${q.workFrames} frames)`);
+    report.dragInPage = q;
+    assert.ok(inPage.movedObject, 'the in-page drag moved the object');
+    assert.ok(inPage.valid, 'the level stays valid while dragged');
+    assert.ok(q.workFrames > 150, `the in-page drag redrew ${q.workFrames} frames`);
+    assert.ok(q.workP95 < 20, `page work p95 ${q.workP95.toFixed(2)} ms over ${q.workFrames} frames`);
+    assert.ok(q.intervalP95 < 20, `frame interval p95 ${q.intervalP95.toFixed(1)} ms over ${q.frames} frames`);
     await artifact('studio/report.json', JSON.stringify(report, null, 1));
   } finally {
     await env.close();
