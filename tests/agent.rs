@@ -1011,3 +1011,49 @@ fn scene_noise_is_seeded_and_changes_only_what_is_imagined() {
         assert!(err.to_string().contains(field), "{field}: {err}");
     }
 }
+
+/// With `failure_learning_shift`, a failed real attempt teaches the policy its reward minus
+/// the shift: a near miss (reward between 0 and 1) then pushes its tool's Gaussian away from
+/// the spot instead of drawing it closer.
+#[test]
+fn a_failure_learning_shift_pushes_the_policy_away_from_a_near_miss() {
+    let mut seen = [0, 0];
+    for (i, shift) in [0.0, 1.0].into_iter().enumerate() {
+        let cfg = AgentConfig {
+            learning_rate_real: Some(500.0),
+            failure_learning_shift: shift,
+            max_attempts: 4,
+            ..AgentConfig::default()
+        };
+        for seed in 0..4 {
+            let mut a = Agent::new(catalog::load("SeeSaw").unwrap(), Model::Ssup, cfg.clone(), seed).unwrap();
+            let names = a.level().tool_names();
+            loop {
+                let before = a.policy_state();
+                let e = a.step();
+                if let AgentEvent::Action { tool, x, y, solved: false, reward, .. } = &e {
+                    let k = names.iter().position(|n| n == tool).unwrap();
+                    let dist = |m: [f64; 2]| ((m[0] - x).powi(2) + (m[1] - y).powi(2)).sqrt();
+                    let (d0, d1) = (dist(before.tools[k].mean), dist(a.policy_state().tools[k].mean));
+                    if *reward > 0.01 && *reward < 0.99 && d0 > 1.0 {
+                        if shift == 0.0 {
+                            assert!(
+                                d1 < d0,
+                                "seed {seed}: a near miss (reward {reward}) draws the mean closer: {d0} -> {d1}"
+                            );
+                        } else {
+                            assert!(d1 > d0, "seed {seed}: with a shift the near miss (reward {reward}) pushes it away: {d0} -> {d1}");
+                        }
+                        seen[i] += 1;
+                    }
+                }
+                if e.is_terminal() {
+                    break;
+                }
+            }
+        }
+    }
+    assert!(seen[0] > 0 && seen[1] > 0, "near misses checked: {seen:?}");
+    assert!(AgentConfig::from_json(r#"{"failure_learning_shift": "x"}"#).is_err());
+    assert_eq!(AgentConfig::from_json(r#"{"failure_learning_shift": 1.5}"#).unwrap().failure_learning_shift, 1.5);
+}

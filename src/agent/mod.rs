@@ -111,6 +111,10 @@ pub struct AgentConfig {
     /// With a value, a failed real attempt enters the memory (`replace`, `average`) with this
     /// value instead of its reward (e.g. 0: a failure counts as no success at all).
     pub failure_value: Option<f64>,
+    /// A failed real attempt teaches the policy its reward minus this (0: the reward itself),
+    /// so that with a positive shift a near miss pushes the Gaussians away and widens them
+    /// instead of drawing them onto the spot that just failed.
+    pub failure_learning_shift: f64,
     /// A counterfactual imagining (another tool at the spot of a failed attempt) of an
     /// action already in memory replaces its value, a real failure included, instead of
     /// pooling with it: a tool tried at a spot comes back once another tool fails there
@@ -318,6 +322,7 @@ impl Default for AgentConfig {
             exclude_last: true,
             ties_to_latest: true,
             failure_value: Some(0.0),
+            failure_learning_shift: 0.0,
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
             max_step: 0.5,
@@ -392,6 +397,9 @@ impl AgentConfig {
         }
         if !(self.policy_sd > 0.0 && self.policy_sd_min > 0.0 && self.policy_sd_min <= self.policy_sd_max) {
             return bad("policy sds must be positive with policy_sd_min <= policy_sd_max");
+        }
+        if !self.failure_learning_shift.is_finite() {
+            return bad("failure_learning_shift must be finite");
         }
         if self.failure_value.is_some_and(|v| !v.is_finite()) {
             return bad("failure_value must be finite");
@@ -1149,7 +1157,7 @@ impl Agent {
         if m.solved {
             self.work.clear();
         } else {
-            self.learn(c.tool, c.x, c.y, reward, true);
+            self.learn(c.tool, c.x, c.y, reward - self.cfg.failure_learning_shift, true);
             if self.model.remembers() && self.attempts.len() < self.cfg.max_attempts {
                 // The other tools at the failed spot: imagined, or without imagination
                 // remembered at the reward just observed. Under `Forget` a tool already tried
