@@ -67,6 +67,10 @@ pub struct ModelRow {
     pub tool: String,
     pub x: f64,
     pub y: f64,
+    /// Where the model took the placement from (`initial`, `policy`, `prior`, `counterfactual`),
+    /// when the file has an `Origin` column (`vtools eval --origins`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<String>,
 }
 
 fn parse_bool(s: &str) -> Option<bool> {
@@ -233,6 +237,7 @@ pub struct ModelColumns {
     tool: usize,
     x: usize,
     y: usize,
+    origin: Option<usize>,
 }
 
 impl Schema for ModelColumns {
@@ -247,6 +252,7 @@ impl Schema for ModelColumns {
             tool: c("Tool")?,
             x: c("PosX")?,
             y: c("PosY")?,
+            origin: find("Origin"),
         })
     }
     fn parse(&self, f: &Fields) -> Result<ModelRow, DataError> {
@@ -259,6 +265,7 @@ impl Schema for ModelColumns {
             tool: f.text(self.tool)?.to_string(),
             x: f.num(self.x)?,
             y: f.num(self.y)?,
+            origin: self.origin.map(|c| f.text(c).map(str::to_string)).transpose()?,
         })
     }
 }

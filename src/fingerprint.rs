@@ -17,6 +17,11 @@
 //! - `repeat_after_spot`: among the repeats, the share whose placement just before took their
 //!   spot with another tool (a tool tried at a spot coming back after another tool failed
 //!   there; 0 on a level without repeats).
+//! - `policy`, `policy_first`: share of all placements, and of first placements, at a spot the
+//!   run first took from its policy (later tools at that spot included). With an `Origin`
+//!   column (`vtools eval --origins`) that is `Origin == policy`; without one, a placement whose
+//!   x and y are both float32 values (shortest float32 text): the authors' policy samples are
+//!   float32 and their prior and uniform samples float64 (their no-update runs have none).
 //!
 //! Pooled over levels: the share of repeats among all placements (`repeat_pooled`), the share
 //! of repeats right after another tool at their spot (`repeat_after_spot_pooled`) and the
@@ -43,6 +48,8 @@ pub struct LevelPrint {
     pub same_spot_second: f64,
     pub first_tools: BTreeMap<String, f64>,
     pub repeat_after_spot: f64,
+    pub policy: f64,
+    pub policy_first: f64,
     /// Counts behind the pooled shares.
     #[serde(skip)]
     repeats: usize,
@@ -51,7 +58,7 @@ pub struct LevelPrint {
 }
 
 /// The scalar statistics compared across levels, by name.
-pub const SCALARS: [&str; 10] = [
+pub const SCALARS: [&str; 12] = [
     "solve",
     "first",
     "attempts",
@@ -61,6 +68,8 @@ pub const SCALARS: [&str; 10] = [
     "whole_y",
     "whole_y_first",
     "same_spot_second",
+    "policy",
+    "policy_first",
     "curve",
 ];
 
@@ -76,6 +85,8 @@ impl LevelPrint {
             "whole_y" => self.whole_y,
             "whole_y_first" => self.whole_y_first,
             "same_spot_second" => self.same_spot_second,
+            "policy" => self.policy,
+            "policy_first" => self.policy_first,
             _ => f64::NAN,
         }
     }
@@ -98,6 +109,13 @@ struct Placed {
     at: (i64, u64),
     tool: String,
     spot: (u64, u64),
+    policy: bool,
+}
+
+/// Whether `v` is a float32 value as its shortest text prints it (the text read back as f64).
+fn is_f32_text(v: f64) -> bool {
+    let f = v as f32;
+    f.is_finite() && f.to_string().parse::<f64>() == Ok(v)
 }
 
 /// One run while its rows stream by: its placements (for repeats and what comes before them;
@@ -118,6 +136,10 @@ impl RunState {
             at: (r.attempt, seq),
             tool: r.tool.clone(),
             spot: (r.x.to_bits(), r.y.to_bits()),
+            policy: match &r.origin {
+                Some(o) => o == "policy",
+                None => is_f32_text(r.x) && is_f32_text(r.y),
+            },
         });
         let p = Pick { attempt: r.attempt, seq, tool: r.tool.clone(), x: r.x, y: r.y, total: r.total_attempts };
         let before = |a: &Pick, b: &Option<Pick>| b.as_ref().is_none_or(|b| (a.attempt, a.seq) < (b.attempt, b.seq));
@@ -146,6 +168,8 @@ struct LevelSums {
     second: usize,
     same_spot: usize,
     tools: BTreeMap<String, usize>,
+    policy: usize,
+    policy_first: usize,
 }
 
 impl LevelSums {
@@ -166,7 +190,18 @@ impl LevelSums {
         run.placements.sort_by_key(|p| p.at);
         let mut seen = HashSet::new();
         let mut repeats = 0;
+        // Each spot's source is the source of the run's first placement there.
+        let mut spot_policy: Vec<((u64, u64), bool)> = Vec::new();
         for (t, p) in run.placements.iter().enumerate() {
+            let from_policy = match spot_policy.iter().find(|(s, _)| *s == p.spot) {
+                Some(&(_, v)) => v,
+                None => {
+                    spot_policy.push((p.spot, p.policy));
+                    p.policy
+                }
+            };
+            self.policy += from_policy as usize;
+            self.policy_first += (t == 0 && from_policy) as usize;
             if !seen.insert((&p.tool, p.spot)) {
                 repeats += 1;
                 let just_before = &run.placements[t - 1];
@@ -202,6 +237,8 @@ impl LevelSums {
             same_spot_second: share(self.same_spot, self.second),
             first_tools: self.tools.into_iter().map(|(t, k)| (t, k as f64 / n)).collect(),
             repeat_after_spot: share(self.repeats_after_spot, self.repeats),
+            policy: share(self.policy, self.placements),
+            policy_first: self.policy_first as f64 / n,
             repeats: self.repeats,
             repeats_after_spot: self.repeats_after_spot,
         }

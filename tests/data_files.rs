@@ -275,10 +275,14 @@ fn non_utf8_bytes_are_an_error_with_the_line_and_field() {
     // In the header.
     let e = humans_rows("h.csv", b"ID,Tr\xc3ial,X\n1,2,3\n").unwrap_err();
     assert_eq!(e.to_string(), "h.csv: line 1: header field 2 is not UTF-8 text");
-    // In a column the reader ignores: no error.
-    let mut b = b"Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Origin\nBasic,0,0,1,obj1,1,2,".to_vec();
+    // In a column the reader ignores: no error; in the Origin column it reads: named.
+    let mut b = b"Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Note\nBasic,0,0,1,obj1,1,2,".to_vec();
     b.extend_from_slice(b"\xff\n");
     assert_eq!(model_rows("m.csv", &b).unwrap().len(), 1);
+    let mut b = b"Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Origin\nBasic,0,0,1,obj1,1,2,".to_vec();
+    b.extend_from_slice(b"\xff\n");
+    let e = model_rows("m.csv", &b).unwrap_err();
+    assert!(e.to_string().starts_with("m.csv: line 2: Origin is not UTF-8 text"), "{e}");
 }
 
 #[test]
@@ -674,6 +678,18 @@ fn write_big(path: &Path, header: &str, bytes: u64, whole: u64, mut row: impl Fn
 /// `VmHWM` (its own high-water mark since exec), read every 2 ms while it runs: the rusage of a
 /// spawned child also counts this test process's memory from before the exec.
 fn timed(args: &[&str]) -> (bool, String, String, u64, f64) {
+    // A command that ends before the first read leaves a zombie without VmHWM (on a loaded
+    // machine the reading thread may not run at all meanwhile): run it again.
+    for _ in 0..5 {
+        let r = timed_once(args);
+        if r.3 > 0 {
+            return r;
+        }
+    }
+    panic!("no VmHWM read for {args:?} in 5 runs (is /proc mounted?)");
+}
+
+fn timed_once(args: &[&str]) -> (bool, String, String, u64, f64) {
     use std::io::Read;
     let start = std::time::Instant::now();
     let mut child = Command::new(env!("CARGO_BIN_EXE_vtools"))
@@ -704,7 +720,6 @@ fn timed(args: &[&str]) -> (bool, String, String, u64, f64) {
         }
         std::thread::sleep(std::time::Duration::from_millis(2));
     };
-    assert!(peak_kb > 0, "no VmHWM read for {args:?} (is /proc mounted?)");
     (status.success(), out.join().unwrap(), err.join().unwrap(), peak_kb, start.elapsed().as_secs_f64())
 }
 

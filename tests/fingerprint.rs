@@ -225,3 +225,44 @@ fn cli_reference_table_json_and_plot() {
     let (ok, _, err) = cli(&["compare", "--model", m.to_str().unwrap()]);
     assert!(!ok && err.contains("--humans") && err.contains("--reference"), "{err}");
 }
+
+#[test]
+fn policy_spots_are_told_by_their_origin_or_by_float32_text() {
+    // Without an Origin column: run 0 places a float32 spot (304.87534 is a float32's shortest
+    // text), then another tool there, then a float64 spot; run 1 starts on a float64 spot with
+    // whole-number y (a prior draw flush on a floor), then a whole-number spot (float32 too).
+    let mut t = String::from(HEADER);
+    t += "A,0,0,11,obj1,304.87534,396.44412\nA,0,1,11,obj2,304.87534,396.44412\n";
+    t += "A,0,2,11,obj1,251.59011400529215,237.11958352830501\n";
+    t += "A,1,0,2,obj3,498.41712345678912,567.0\nA,1,1,2,obj1,120.0,43.0\n";
+    let a = &fingerprint(&rows(&t))["A"];
+    assert!(close(a.policy, 3.0 / 5.0, 1e-12), "{}", a.policy);
+    assert!(close(a.policy_first, 0.5, 1e-12), "{}", a.policy_first);
+    // With an Origin column the column decides, and a spot keeps the source of its first use:
+    // the counterfactual at the policy's spot counts, the float32-looking prior draw does not.
+    let t = "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY,Origin\n\
+             B,0,0,3,obj1,10.5,20.0,prior\nB,0,1,3,obj2,251.59011400529215,237.11958352830501,policy\n\
+             B,0,2,3,obj3,251.59011400529215,237.11958352830501,counterfactual\n";
+    let b = &fingerprint(&rows(t))["B"];
+    assert!(close(b.policy, 2.0 / 3.0, 1e-12) && b.policy_first == 0.0, "{} {}", b.policy, b.policy_first);
+}
+
+#[test]
+fn the_authors_policy_samples_are_their_float32_placements() {
+    let mean = |f: &std::collections::BTreeMap<String, LevelPrint>, s: fn(&LevelPrint) -> f64| {
+        f.values().map(s).sum::<f64>() / f.len() as f64
+    };
+    let full = fingerprint(&authors("ssup_full.csv"));
+    // Means over the 20 levels: 0.129 of all placements, 0.047 of first placements.
+    assert!(close(mean(&full, |p| p.policy), 0.129, 0.0005), "{}", mean(&full, |p| p.policy));
+    assert!(close(mean(&full, |p| p.policy_first), 0.047, 0.0005), "{}", mean(&full, |p| p.policy_first));
+    assert!(close(full["Catapult"].policy, 0.42, 0.005) && close(full["Table_B"].policy, 0.37, 0.005));
+    assert!(close(full["Unbox"].policy_first, 0.35, 0.005) && full["Basic"].policy_first == 0.0);
+    // Prior and physics without an update has no policy; with no prior, more of it.
+    let no_update = fingerprint(&authors("ablations_pri_phys.csv"));
+    assert!(no_update.values().all(|p| p.policy == 0.0), "no-update placements are all float64");
+    let no_prior = fingerprint(&authors("ablations_phys_mem.csv"));
+    assert!(mean(&no_prior, |p| p.policy) > mean(&full, |p| p.policy));
+    // Without simulation nothing is scored, and the first placement is never the policy's.
+    assert!(fingerprint(&authors("ablations_pri_mem.csv")).values().all(|p| p.policy_first == 0.0));
+}

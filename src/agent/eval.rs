@@ -85,6 +85,7 @@ impl RunResult {
                 tool: a.tool.clone(),
                 x: a.x,
                 y: a.y,
+                origin: None,
             })
             .collect()
     }
