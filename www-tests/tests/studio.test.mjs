@@ -30,6 +30,15 @@ async function w2c(page, x, y) {
   }, [x, y]);
 }
 
+/** Frame counts and percentiles of a drag's frame intervals and per-frame page work (ms). */
+function dragStats(intervals, work) {
+  return {
+    frames: intervals.length, workFrames: work.length,
+    intervalP50: percentile(intervals, 50), intervalP95: percentile(intervals, 95), intervalMax: Math.max(...intervals),
+    workP50: percentile(work, 50), workP95: percentile(work, 95), workMax: Math.max(...work),
+  };
+}
+
 /** A pointer drag in world coordinates, in `steps` moves. */
 async function drag(page, [x0, y0], [x1, y1], steps = 8) {
   const a = await w2c(page, x0, y0), b = await w2c(page, x1, y1);
@@ -706,11 +715,7 @@ test('frame times while dragging on the largest level', async (t) => {
     await page.mouse.up();
     const intervals = await intervalsP;
     const work = await page.evaluate(() => window.vtools.studio.stats.work.slice());
-    const r = {
-      level: largest, object: target.name, frames: intervals.length, workFrames: work.length,
-      intervalP50: percentile(intervals, 50), intervalP95: percentile(intervals, 95), intervalMax: Math.max(...intervals),
-      workP50: percentile(work, 50), workP95: percentile(work, 95), workMax: Math.max(...work),
-    };
+    const r = { level: largest, object: target.name, ...dragStats(intervals, work) };
     t.diagnostic(`drag on ${largest} (${target.name}): frame interval p50 ${r.intervalP50.toFixed(1)} ms, p95 ${r.intervalP95.toFixed(1)} ms; ` +
       `page work per frame p50 ${r.workP50.toFixed(2)} ms, p95 ${r.workP95.toFixed(2)} ms (${r.workFrames} frames)`);
     report.drag = r;
@@ -724,18 +729,16 @@ test('frame times while dragging on the largest level', async (t) => {
     // animation frame for 4 s (~240 frames). Playwright's moves above cross a process boundary
     // each and ~35 reach the page in 2 s; on 2 cores the harness, the browser process and the
     // renderer then compete, and that contention, not the page, sets the p95 of so few frames.
-    const inPage = await page.evaluate(async ([start, ms]) => {
+    const inPage = await page.evaluate(async ([{ x: cx, y: cy }, ms]) => {
       const s = window.vtools.studio;
       const c = document.getElementById('studio-canvas');
-      const rc = c.getBoundingClientRect();
-      const cx = rc.left + (start.x * rc.width) / s.scene.width, cy = rc.top + ((s.scene.height - start.y) * rc.height) / s.scene.height;
       const ev = (type, x, y) => c.dispatchEvent(new PointerEvent(type, {
         clientX: x, clientY: y, isPrimary: true, pointerId: 1, pointerType: 'mouse', bubbles: true, button: 0, buttons: type === 'pointerup' ? 0 : 1,
       }));
       const before = JSON.stringify(s.item());
       ev('pointerdown', cx, cy);
       s.stats.work.length = 0;
-      const intervals = [], moved = [];
+      const intervals = [];
       await new Promise((done) => {
         let last = null, i = 0;
         const t0 = performance.now();
@@ -753,12 +756,8 @@ test('frame times while dragging on the largest level', async (t) => {
       const during = JSON.stringify(s.item());
       ev('pointerup', cx, cy);
       return { intervals, work, movedObject: during !== before, valid: s.validation.ok };
-    }, [start, 4000]);
-    const q = {
-      frames: inPage.intervals.length, workFrames: inPage.work.length,
-      intervalP50: percentile(inPage.intervals, 50), intervalP95: percentile(inPage.intervals, 95), intervalMax: Math.max(...inPage.intervals),
-      workP50: percentile(inPage.work, 50), workP95: percentile(inPage.work, 95), workMax: Math.max(...inPage.work),
-    };
+    }, [a, 4000]);
+    const q = dragStats(inPage.intervals, inPage.work);
     t.diagnostic(`in-page drag on ${largest} (${target.name}), ${q.frames} frames: frame interval p50 ${q.intervalP50.toFixed(1)} ms, ` +
       `p95 ${q.intervalP95.toFixed(1)} ms, max ${q.intervalMax.toFixed(1)} ms; page work per frame p50 ${q.workP50.toFixed(2)} ms, ` +
       `p95 ${q.workP95.toFixed(2)} ms, max ${q.workMax.toFixed(2)} ms (${q.workFrames} frames)`);
