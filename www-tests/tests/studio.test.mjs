@@ -690,29 +690,38 @@ test('frame times while dragging on the largest level', async (t) => {
         if (!best || n > best.n) best = { name, n };
       }
       s.select({ kind: 'object', name: best.name });
-      const b = s.handles(s.item())[0];
-      const o = s.item();
-      const box = { x: (b.x + b.ax) / 2, y: (b.y + b.ay) / 2 };
-      return { name: best.name, box, hit: s.hit(box)?.name, type: o.type };
+      // Grab it on one of its own shapes, as far as possible from its handles (a press near a
+      // corner, the rotate knob or a vertex scales, turns or reshapes it instead of moving it).
+      const o = s.scene.objects.find((x) => x.name === best.name);
+      const boxHandles = s.handles(s.item());
+      let grab = null;
+      for (const sh of o.shapes) {
+        const q = sh.type === 'circle' ? { x: sh.center[0], y: sh.center[1] }
+          : { x: sh.points.reduce((a, v) => a + v[0], 0) / sh.points.length, y: sh.points.reduce((a, v) => a + v[1], 0) / sh.points.length };
+        if (s.hit(q)?.name !== best.name) continue;
+        const clear = Math.min(...boxHandles.map((h) => Math.max(Math.abs(h.x - q.x), Math.abs(h.y - q.y))));
+        if (!grab || clear > grab.clear) grab = { ...q, clear };
+      }
+      return { name: best.name, grab, type: o.type };
     });
-    // Grab the object where it is hit at the box centre (or its first shape's first point).
-    const start = target.hit === target.name ? target.box : await page.evaluate(() => {
-      const s = window.vtools.studio;
-      const o = s.scene.objects.find((x) => x.name === s.sel.name);
-      const sh = o.shapes[0];
-      return sh.type === 'circle' ? { x: sh.center[0], y: sh.center[1] } : { x: (sh.points[0][0] + sh.points[1][0] + sh.points[2][0]) / 3, y: (sh.points[0][1] + sh.points[1][1] + sh.points[2][1]) / 3 };
-    });
+    assert.ok(target.grab, `${target.name} has a shape the studio's hit test finds`);
+    const start = target.grab;
     await page.evaluate(() => { window.vtools.studio.stats.work.length = 0; window.vtools.studio.stats.intervals.length = 0; });
     const a = await w2c(page, start.x, start.y);
     await page.mouse.move(a.x, a.y);
+    const before = await page.evaluate(() => JSON.stringify(window.vtools.studio.item()));
     await page.mouse.down();
+    assert.equal(await page.getAttribute('#studio-canvas', 'data-drag'), 'move', 'the press grabs the object to move it');
     const intervalsP = frameIntervals(page, 2000);
     const t0 = Date.now();
     for (let i = 0; Date.now() - t0 < 2000; i++) {
       const dx = 60 * Math.sin(i / 10), dy = 40 * Math.cos(i / 13);
       await page.mouse.move(a.x + dx, a.y + dy);
     }
+    // Back to the start, so the second drag grabs the object at the same point.
+    await page.mouse.move(a.x, a.y);
     await page.mouse.up();
+    assert.equal(await page.evaluate(() => JSON.stringify(window.vtools.studio.item())), before, 'the drag back to the start puts the object back');
     const intervals = await intervalsP;
     const work = await page.evaluate(() => window.vtools.studio.stats.work.slice());
     const r = { level: largest, object: target.name, ...dragStats(intervals, work) };
@@ -737,6 +746,8 @@ test('frame times while dragging on the largest level', async (t) => {
       }));
       const before = JSON.stringify(s.item());
       ev('pointerdown', cx, cy);
+      const kind = s.op?.kind;
+      let invalidFrames = 0;
       s.stats.work.length = 0;
       const intervals = [];
       await new Promise((done) => {
@@ -748,22 +759,27 @@ test('frame times while dragging on the largest level', async (t) => {
           if (now - t0 > ms) return done();
           i++;
           ev('pointermove', cx + 60 * Math.sin(i / 10), cy + 40 * Math.cos(i / 13));
+          if (!s.validation.ok) invalidFrames++;
           requestAnimationFrame(step);
         };
         requestAnimationFrame(step);
       });
       const work = s.stats.work.slice();
       const during = JSON.stringify(s.item());
+      ev('pointermove', cx, cy);
       ev('pointerup', cx, cy);
-      return { intervals, work, movedObject: during !== before, valid: s.validation.ok };
+      return { intervals, work, kind, invalidFrames, movedObject: during !== before, back: JSON.stringify(s.item()) === before, valid: s.validation.ok, error: s.validation.text };
     }, [a, 4000]);
     const q = dragStats(inPage.intervals, inPage.work);
     t.diagnostic(`in-page drag on ${largest} (${target.name}), ${q.frames} frames: frame interval p50 ${q.intervalP50.toFixed(1)} ms, ` +
       `p95 ${q.intervalP95.toFixed(1)} ms, max ${q.intervalMax.toFixed(1)} ms; page work per frame p50 ${q.workP50.toFixed(2)} ms, ` +
       `p95 ${q.workP95.toFixed(2)} ms, max ${q.workMax.toFixed(2)} ms (${q.workFrames} frames)`);
     report.dragInPage = q;
+    assert.equal(inPage.kind, 'move', 'the in-page press grabs the object to move it');
     assert.ok(inPage.movedObject, 'the in-page drag moved the object');
-    assert.ok(inPage.valid, 'the level stays valid while dragged');
+    assert.ok(inPage.back, 'the move back to the start puts the object back');
+    assert.equal(inPage.invalidFrames, 0, 'moving an object keeps the level valid on every frame');
+    assert.ok(inPage.valid, `the level is valid after the drag: ${inPage.error}`);
     assert.ok(q.workFrames > 150, `the in-page drag redrew ${q.workFrames} frames`);
     assert.ok(q.workP95 < 20, `page work p95 ${q.workP95.toFixed(2)} ms over ${q.workFrames} frames`);
     assert.ok(q.intervalP95 < 20, `frame interval p95 ${q.intervalP95.toFixed(1)} ms over ${q.frames} frames`);
