@@ -207,6 +207,11 @@ impl Level {
             location: location.to_string(),
             message,
         };
+        // A level is an object: a file that opens an array is refused before its values are
+        // built (50 MB of numbers would become about 1 GB of tree first).
+        if text.trim_start().starts_with('[') {
+            return Err(err("(top level)", "expected an object, got an array".to_string()));
+        }
         let root: Json = serde_json::from_str(text).map_err(|e| err("(file)", format!("invalid JSON: {e}")))?;
         let id = std::path::Path::new(file)
             .file_stem()

@@ -417,7 +417,8 @@ fn hostile_files_are_refused_by_name_quickly() {
             }),
             "objects",
         ),
-        ("deep nesting", format!("{}{}", "[".repeat(100_000), "]".repeat(100_000)), "(file)"),
+        ("deep nesting", format!("{{\"world\": {}{}}}", "[".repeat(100_000), "]".repeat(100_000)), "(file)"),
+        ("deep nesting at the top", format!("{}{}", "[".repeat(100_000), "]".repeat(100_000)), "(top level)"),
         ("50 MB of padding", format!("{{\"pad\": \"{}\"}}", "x".repeat(50 << 20)), "world"),
         ("50 MB of numbers", format!("[{}1]", "1,".repeat(25 << 20)), "(top level)"),
     ];

@@ -75,6 +75,18 @@ fn invalid_json() {
 }
 
 #[test]
+fn a_file_that_is_not_an_object_is_refused_at_the_top_level() {
+    // An array is refused before its values are parsed, so an unfinished one says the same.
+    for (text, got) in
+        [("[]", "an array"), ("  \n[1, 2, 3]", "an array"), ("[1, 2", "an array"), ("42", "a number"), ("null", "null")]
+    {
+        let e = Level::from_json("top.json", text).unwrap_err();
+        assert_eq!((e.file.as_str(), e.location.as_str()), ("top.json", "(top level)"), "{text}: {e}");
+        assert_eq!(e.message, format!("expected an object, got {got}"), "{text}: {e}");
+    }
+}
+
+#[test]
 fn missing_fields() {
     let mut v = basic();
     v.as_object_mut().unwrap().remove("world");
