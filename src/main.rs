@@ -658,7 +658,22 @@ fn eval_cmd(
             .map_err(|e| e.to_string())?,
     );
     let start = std::time::Instant::now();
-    let res = eval::eval(&spec, &|| bar.inc(1)).map_err(|e| e.to_string())?;
+    // indicatif draws nothing when stderr is not a terminal (a batch job's log): there, a
+    // line per 5% of the runs instead.
+    let plain = !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let every = total.div_ceil(20).max(1);
+    let tick = || {
+        if !plain {
+            return bar.inc(1);
+        }
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if k % every == 0 || k == total {
+            let s = start.elapsed().as_secs_f64();
+            eprintln!("eval: {k}/{total} runs, {s:.0} s elapsed, eta {:.0} s", s * (total - k) as f64 / k as f64);
+        }
+    };
+    let res = eval::eval(&spec, &tick).map_err(|e| e.to_string())?;
     bar.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
     write(out, &if origins { res.csv_with_origins(max_attempts) } else { res.csv(max_attempts) })?;

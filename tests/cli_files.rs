@@ -94,6 +94,9 @@ fn eval_on_files_and_ids_writes_catalog_levels_then_files() {
         out.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
+    // Not a terminal: progress comes as plain lines, the last one at the last run.
+    assert!(err.lines().any(|l| l.starts_with("eval: 1/4 runs")), "{err}");
+    assert!(err.lines().any(|l| l.starts_with("eval: 4/4 runs") && l.contains("eta 0 s")), "{err}");
     let csv = std::fs::read_to_string(&out).unwrap();
     let trials: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
     let first_file = trials.iter().position(|t| *t == "MyBasic").expect("the file's runs are written");
