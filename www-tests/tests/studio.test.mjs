@@ -693,16 +693,16 @@ test('frame times while dragging on the largest level', async (t) => {
       // Grab it on one of its own shapes, as far as possible from its handles (a press near a
       // corner, the rotate knob or a vertex scales, turns or reshapes it instead of moving it).
       const o = s.scene.objects.find((x) => x.name === best.name);
-      const boxHandles = s.handles(s.item());
+      const handles = s.handles(s.item());
       let grab = null;
       for (const sh of o.shapes) {
         const q = sh.type === 'circle' ? { x: sh.center[0], y: sh.center[1] }
           : { x: sh.points.reduce((a, v) => a + v[0], 0) / sh.points.length, y: sh.points.reduce((a, v) => a + v[1], 0) / sh.points.length };
         if (s.hit(q)?.name !== best.name) continue;
-        const clear = Math.min(...boxHandles.map((h) => Math.max(Math.abs(h.x - q.x), Math.abs(h.y - q.y))));
+        const clear = Math.min(...handles.map((h) => Math.max(Math.abs(h.x - q.x), Math.abs(h.y - q.y))));
         if (!grab || clear > grab.clear) grab = { ...q, clear };
       }
-      return { name: best.name, grab, type: o.type };
+      return { name: best.name, grab };
     });
     assert.ok(target.grab, `${target.name} has a shape the studio's hit test finds`);
     const start = target.grab;
