@@ -205,6 +205,71 @@ fn models_behave_as_named() {
     assert_ne!(*b.policy(), start, "ssup learns");
 }
 
+/// The proposals (tool, x, y, reward) each action followed, and the action.
+fn batches(ev: &[AgentEvent]) -> Vec<(Vec<(String, f64, f64, f64)>, (String, f64, f64))> {
+    let mut out = Vec::new();
+    let mut batch = Vec::new();
+    for e in ev {
+        match e {
+            AgentEvent::Proposal { tool, x, y, reward, .. } => batch.push((tool.clone(), *x, *y, *reward)),
+            AgentEvent::Action { tool, x, y, .. } => out.push((std::mem::take(&mut batch), (tool.clone(), *x, *y))),
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn no_update_that_imagines_chooses_each_placement_from_a_fresh_scored_batch() {
+    let cfg = AgentConfig { no_update_imagines: true, ..small() };
+    let ev = events("Towers_A", Model::NoUpdate, &cfg, 5);
+    assert!(ev.iter().all(|e| !matches!(e, AgentEvent::PriorSample { .. } | AgentEvent::Simulated { .. })));
+    let runs = batches(&ev);
+    assert!(!runs.is_empty());
+    for (batch, (tool, x, y)) in &runs {
+        assert!(
+            !batch.is_empty() && batch.len() <= cfg.max_proposals,
+            "one batch of at most T proposals per placement"
+        );
+        let cleared: Vec<_> = batch.iter().filter(|p| p.3 > cfg.threshold).collect();
+        // The batch stops at the first proposal that clears the threshold, and the model acts
+        // on the best of the batch; nothing from earlier batches is remembered.
+        assert!(cleared.len() <= 1 && (cleared.is_empty() || std::ptr::eq(cleared[0], batch.last().unwrap())));
+        let best = batch.iter().fold(&batch[0], |b, p| if p.3 > b.3 { p } else { b });
+        assert!(batch.iter().any(|p| (&p.0, p.1, p.2) == (tool, *x, *y)), "acts on one of its own batch");
+        let chosen = batch.iter().find(|p| (&p.0, p.1, p.2) == (tool, *x, *y)).unwrap();
+        assert_eq!(chosen.3, best.3, "the best of the batch");
+    }
+    // Off, the same model places fresh prior draws and imagines nothing.
+    let off = events("Towers_A", Model::NoUpdate, &small(), 5);
+    assert!(off.iter().all(|e| !matches!(e, AgentEvent::Proposal { .. })));
+}
+
+#[test]
+fn fallback_last_acts_on_the_last_proposal_and_best_on_the_best() {
+    // A threshold no reward clears: every placement is the fallback after T proposals.
+    let base = AgentConfig { no_update_imagines: true, threshold: 1.0, max_proposals: 4, ..small() };
+    let last = AgentConfig { fallback: vtools::agent::Fallback::Last, ..base.clone() };
+    let mut differs = 0;
+    for seed in 0..4 {
+        for (cfg, want_last) in [(&base, false), (&last, true)] {
+            for (batch, (tool, x, y)) in batches(&events("Catapult", Model::NoUpdate, cfg, seed)) {
+                assert_eq!(batch.len(), 4);
+                let end = batch.last().unwrap();
+                let best = batch.iter().fold(&batch[0], |b, p| if p.3 > b.3 { p } else { b });
+                let chosen = batch.iter().find(|p| (&p.0, p.1, p.2) == (&tool, x, y)).expect("one of the batch");
+                if want_last {
+                    assert_eq!((&end.0, end.1, end.2), (&tool, x, y), "the last proposal");
+                    differs += usize::from(best.3 > end.3);
+                } else {
+                    assert_eq!(chosen.3, best.3, "the best proposal");
+                }
+            }
+        }
+    }
+    assert!(differs > 0, "some last proposal was not the best, so the two rules were told apart");
+}
+
 #[test]
 fn config_loads_with_defaults_and_rejects_unknown_fields() {
     let c = AgentConfig::from_json(r#"{"n_sims": 2, "threshold": 0.7}"#).unwrap();

@@ -99,6 +99,8 @@ pub struct AgentConfig {
     /// On a proposal whose imagined reward exceeds `threshold`: act on that proposal
     /// (`proposal`) or on the best-valued action in memory (`best`).
     pub act_on: ActOn,
+    /// After `max_proposals` proposals without one clearing the threshold (see [`Fallback`]).
+    pub fallback: Fallback,
     /// What the memory of scored actions does with an action once tried in the world.
     pub memory: MemoryRule,
     /// With `memory: "average"`: the weight of one real outcome against one imagined simulation.
@@ -125,6 +127,11 @@ pub struct AgentConfig {
     /// attempt at its spot, weighted as this many simulations (0: simulations only): another
     /// tool where the world just failed is believed less than imagination alone says.
     pub counterfactual_real_weight: f64,
+    /// `no-update`: each placement is chosen as the full model chooses a proposal (fresh
+    /// prior draws scored in imagination, the first whose mean reward exceeds `threshold`,
+    /// else after `max_proposals` the best of them), with nothing learnt or kept from one
+    /// placement to the next; off: each placement is a fresh prior draw, nothing imagined.
+    pub no_update_imagines: bool,
     /// Largest change of a log-sd in one update.
     pub max_step: f64,
     /// Precondition the Gaussian part of the REINFORCE step by the inverse Fisher
@@ -317,6 +324,7 @@ impl Default for AgentConfig {
             learning_rate_real: Some(500.0),
             policy_param: PolicyParam::Raw,
             act_on: ActOn::Best,
+            fallback: Fallback::Best,
             memory: MemoryRule::Average,
             real_weight: 8.0,
             exclude_last: true,
@@ -325,6 +333,7 @@ impl Default for AgentConfig {
             failure_learning_shift: 3.0,
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
+            no_update_imagines: false,
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
@@ -475,6 +484,18 @@ pub enum ActOn {
     /// Act on the best-valued action in memory (the proposal itself, or a better one scored
     /// earlier).
     Best,
+}
+
+/// What a model that imagines acts on once `max_proposals` proposals passed without one
+/// clearing the threshold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fallback {
+    /// The best-valued action in memory (the paper's rule).
+    Best,
+    /// The last proposal, whatever it imagined: where imagined successes are rare, the
+    /// placement is as good as a draw of the sampler.
+    Last,
 }
 
 /// What the memory of scored actions keeps of an action tried in the world.
@@ -870,7 +891,8 @@ impl Agent {
             self.init_done += 1;
             return self.prior_sample(tool);
         }
-        if !self.model.simulates() {
+        let imagines = self.model.simulates() || (self.model == Model::NoUpdate && self.cfg.no_update_imagines);
+        if !imagines {
             // No imagination of proposals: the best remembered action while one clears the
             // threshold, else a fresh proposal.
             if self.model.remembers() && self.best_value().is_some_and(|v| v > self.cfg.threshold) {
@@ -1064,11 +1086,15 @@ impl Agent {
             self.work.push_back(Work::Act(act, Reason::Threshold));
         } else {
             self.learn(k, x, y, reward, false);
+            let last = c.clone();
             self.remember(c);
             self.since_action += 1;
             if self.since_action >= self.cfg.max_proposals {
-                let best = self.take_best();
-                self.work.push_back(Work::Act(best, Reason::Best));
+                let act = match self.cfg.fallback {
+                    Fallback::Best => self.take_best(),
+                    Fallback::Last => self.take(last),
+                };
+                self.work.push_back(Work::Act(act, Reason::Best));
             }
         }
         AgentEvent::Proposal { tool: self.tool_name(k), x, y, reward, source, sims: self.sims, paths }
@@ -1118,6 +1144,14 @@ impl Agent {
                 Candidate::new(k, x, y, 0.0, 0.0, source.into())
             }
         }
+    }
+
+    /// `c` to act on, taken out of memory as [`Self::take_best`] takes its choice.
+    fn take(&mut self, c: Candidate) -> Candidate {
+        if self.cfg.memory == MemoryRule::Forget {
+            self.candidates.retain(|o| !o.is(c.tool, c.x, c.y));
+        }
+        c
     }
 
     /// The memory's value of an action after a real outcome `r` (see [`MemoryRule`]).
