@@ -219,6 +219,11 @@ fn batches(ev: &[AgentEvent]) -> Vec<(Vec<(String, f64, f64, f64)>, (String, f64
     out
 }
 
+/// The highest-rewarded proposal of a batch (the first of equals).
+fn best_of(batch: &[(String, f64, f64, f64)]) -> &(String, f64, f64, f64) {
+    batch.iter().fold(&batch[0], |b, p| if p.3 > b.3 { p } else { b })
+}
+
 #[test]
 fn no_update_that_imagines_chooses_each_placement_from_a_fresh_scored_batch() {
     let cfg = AgentConfig { no_update_imagines: true, ..small() };
@@ -235,10 +240,8 @@ fn no_update_that_imagines_chooses_each_placement_from_a_fresh_scored_batch() {
         // The batch stops at the first proposal that clears the threshold, and the model acts
         // on the best of the batch; nothing from earlier batches is remembered.
         assert!(cleared.len() <= 1 && (cleared.is_empty() || std::ptr::eq(cleared[0], batch.last().unwrap())));
-        let best = batch.iter().fold(&batch[0], |b, p| if p.3 > b.3 { p } else { b });
-        assert!(batch.iter().any(|p| (&p.0, p.1, p.2) == (tool, *x, *y)), "acts on one of its own batch");
-        let chosen = batch.iter().find(|p| (&p.0, p.1, p.2) == (tool, *x, *y)).unwrap();
-        assert_eq!(chosen.3, best.3, "the best of the batch");
+        let chosen = batch.iter().find(|p| (&p.0, p.1, p.2) == (tool, *x, *y)).expect("acts on one of its own batch");
+        assert_eq!(chosen.3, best_of(batch).3, "the best of the batch");
     }
     // Off, the same model places fresh prior draws and imagines nothing.
     let off = events("Towers_A", Model::NoUpdate, &small(), 5);
@@ -256,7 +259,7 @@ fn fallback_last_acts_on_the_last_proposal_and_best_on_the_best() {
             for (batch, (tool, x, y)) in batches(&events("Catapult", Model::NoUpdate, cfg, seed)) {
                 assert_eq!(batch.len(), 4);
                 let end = batch.last().unwrap();
-                let best = batch.iter().fold(&batch[0], |b, p| if p.3 > b.3 { p } else { b });
+                let best = best_of(&batch);
                 let chosen = batch.iter().find(|p| (&p.0, p.1, p.2) == (&tool, x, y)).expect("one of the batch");
                 if want_last {
                     assert_eq!((&end.0, end.1, end.2), (&tool, x, y), "the last proposal");

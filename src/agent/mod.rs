@@ -551,7 +551,8 @@ impl From<Source> for Origin {
 pub enum Reason {
     /// Its imagined reward exceeded the threshold.
     Threshold,
-    /// `max_proposals` passed without acting: the best imagined action so far.
+    /// `max_proposals` passed without acting: the `fallback` (the best imagined action so
+    /// far, or with `fallback: "last"` the last proposal).
     Best,
     /// A model without simulation acts on its proposals.
     Direct,
