@@ -121,12 +121,14 @@ impl Game {
     }
 }
 
-/// The models in the CLI's order: `[{name, simulates, updates}]` (`ssup` and its ablations).
+/// The models in the CLI's order: `[{name, simulates, updates}]` (`ssup` and its ablations);
+/// `simulates`: does it imagine proposals under the default config.
 #[wasm_bindgen(js_name = agentModels)]
 pub fn agent_models() -> Result<JsValue, JsError> {
+    let defaults = agent::AgentConfig::default();
     let all: Vec<_> = agent::Model::ALL
         .iter()
-        .map(|m| serde_json::json!({ "name": m.as_str(), "simulates": m.simulates(), "updates": m.updates() }))
+        .map(|m| serde_json::json!({ "name": m.as_str(), "simulates": m.imagines(&defaults), "updates": m.updates() }))
         .collect();
     to_js(&all)
 }

@@ -189,7 +189,7 @@ fn models_behave_as_named() {
         // no-sim scores its initial samples (its first placement is the best of them) and
         // imagines nothing after; no-update and guessing score none.
         assert_eq!(samples > 0, model.scores_initial_samples(), "{model}: scored initial samples");
-        assert_eq!(imagined > 0, model.simulates(), "{model}: imagined proposals");
+        assert_eq!(imagined > 0, model.imagines(&cfg), "{model}: imagined proposals");
         if matches!(model, Model::NoPrior | Model::Guessing) {
             assert!(ev.iter().all(|e| !matches!(e, AgentEvent::Proposal { source: vtools::agent::Source::Prior, .. })));
         }
@@ -244,8 +244,39 @@ fn no_update_that_imagines_chooses_each_placement_from_a_fresh_scored_batch() {
         assert_eq!(chosen.3, best_of(batch).3, "the best of the batch");
     }
     // Off, the same model places fresh prior draws and imagines nothing.
-    let off = events("Towers_A", Model::NoUpdate, &small(), 5);
+    let off = events("Towers_A", Model::NoUpdate, &AgentConfig { no_update_imagines: false, ..small() }, 5);
     assert!(off.iter().all(|e| !matches!(e, AgentEvent::Proposal { .. })));
+}
+
+#[test]
+fn no_update_reward_floor_scales_its_imagined_rewards_and_leaves_the_full_model_alone() {
+    // Falling_B's no-action distance is about 17 px: with a 100 px floor the same imagined
+    // run is worth 1 - d / 100 instead of 1 - d / 17. A threshold nothing clears keeps the
+    // batches, and so the draws, the same under both floors.
+    let level = || catalog::load("Falling_B").unwrap();
+    let base = Agent::new(level(), Model::NoUpdate, small(), 0).unwrap().baseline().unwrap();
+    assert!(base < 30.0, "no-action distance {base}");
+    let floor = |b| AgentConfig { threshold: 1.0, no_update_reward_min_base: b, ..small() };
+    let (own, wide) = (
+        batches(&events("Falling_B", Model::NoUpdate, &floor(None), 2)),
+        batches(&events("Falling_B", Model::NoUpdate, &floor(Some(100.0)), 2)),
+    );
+    assert_eq!(own.len(), wide.len());
+    let mut compared = 0;
+    for ((a, _), (b, _)) in own.iter().zip(&wide) {
+        for (p, q) in a.iter().zip(b) {
+            assert_eq!((&p.0, p.1, p.2), (&q.0, q.1, q.2), "the same draws");
+            if p.3 < 1.0 && p.3 > -1.0 {
+                // The same mean distance behind both rewards.
+                assert!(((1.0 - p.3) * base - (1.0 - q.3) * 100.0).abs() < 1e-6, "{p:?} {q:?}");
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 0);
+    // The full model reads `reward_min_base` only.
+    let full = |b| events("Falling_B", Model::Ssup, &AgentConfig { no_update_reward_min_base: b, ..small() }, 2);
+    assert_eq!(full(None), full(Some(100.0)));
 }
 
 #[test]
@@ -286,6 +317,12 @@ fn config_loads_with_defaults_and_rejects_unknown_fields() {
     let e = AgentConfig::from_json(r#"{"prior_under_reach": -1}"#).unwrap_err().to_string();
     assert!(e.contains("prior_under_reach"), "{e}");
     assert!(AgentConfig::from_json(r#"{"prior_under": "middle"}"#).unwrap_err().to_string().contains("prior_under"));
+    let e = AgentConfig::from_json(r#"{"no_update_reward_min_base": 0}"#).unwrap_err().to_string();
+    assert!(e.contains("no_update_reward_min_base must be positive"), "{e}");
+    assert_eq!(
+        AgentConfig::from_json(r#"{"no_update_reward_min_base": null}"#).unwrap().no_update_reward_min_base,
+        None
+    );
 }
 
 #[test]

@@ -131,7 +131,17 @@ pub struct AgentConfig {
     /// prior draws scored in imagination, the first whose mean reward exceeds `threshold`,
     /// else after `max_proposals` the best of them), with nothing learnt or kept from one
     /// placement to the next; off: each placement is a fresh prior draw, nothing imagined.
+    /// On by default: the authors' no-update runs avoid, on Towers_A, Bridge and Table_A,
+    /// the placements their imagination rules out (README, "The no-update ablation").
     pub no_update_imagines: bool,
+    /// `no-update` only: the floor (px) of the normaliser of its imagined rewards, in place
+    /// of `reward_min_base` (none: `reward_min_base`). With 100 px and threshold 0.7 a draw
+    /// clears the threshold when the goal object comes within 30 px of the goal, or within
+    /// 30% of the no-action distance where that is over 100 px: where the scene alone brings
+    /// the goal object near the goal (Falling_A/B, Table_B, Prevention_A/B) nearly every
+    /// draw clears it, as in the authors' no-update runs, which solve there no more often
+    /// than raw prior draws.
+    pub no_update_reward_min_base: Option<f64>,
     /// Largest change of a log-sd in one update.
     pub max_step: f64,
     /// Precondition the Gaussian part of the REINFORCE step by the inverse Fisher
@@ -333,7 +343,8 @@ impl Default for AgentConfig {
             failure_learning_shift: 3.0,
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
-            no_update_imagines: false,
+            no_update_imagines: true,
+            no_update_reward_min_base: Some(100.0),
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
@@ -426,7 +437,7 @@ impl AgentConfig {
             return bad("learning_rate_real must be finite and >= 0");
         }
         // Each number finite and on its side of zero; the message names the field.
-        let checks: [(&str, f64, f64); 20] = [
+        let checks: [(&str, f64, f64); 21] = [
             ("prior_under_reach", self.prior_under_reach, 0.0),
             ("threshold", self.threshold, f64::NEG_INFINITY),
             ("learning_rate", self.learning_rate, 0.0),
@@ -447,6 +458,7 @@ impl AgentConfig {
             ("sd_position_tool", self.sd_position_tool, 0.0),
             ("reward_floor", self.reward_floor, f64::NEG_INFINITY),
             ("reward_min_base", self.reward_min_base, f64::MIN_POSITIVE),
+            ("no_update_reward_min_base", self.no_update_reward_min_base.unwrap_or(1.0), f64::MIN_POSITIVE),
         ];
         for (name, v, min) in checks {
             if !v.is_finite() {
@@ -892,7 +904,7 @@ impl Agent {
             self.init_done += 1;
             return self.prior_sample(tool);
         }
-        let imagines = self.model.simulates() || (self.model == Model::NoUpdate && self.cfg.no_update_imagines);
+        let imagines = self.model.imagines(&self.cfg);
         if !imagines {
             // No imagination of proposals: the best remembered action while one clears the
             // threshold, else a fresh proposal.
@@ -1014,7 +1026,11 @@ impl Agent {
     }
 
     fn clamp(&self) -> reward::Clamp {
-        reward::Clamp { min_base: self.cfg.reward_min_base, floor: self.cfg.reward_floor }
+        let min_base = match self.cfg.no_update_reward_min_base {
+            Some(b) if self.model == Model::NoUpdate => b,
+            _ => self.cfg.reward_min_base,
+        };
+        reward::Clamp { min_base, floor: self.cfg.reward_floor }
     }
 
     /// A REINFORCE step on an imagined reward (`real`: on a real outcome or a counterfactual).

@@ -1,7 +1,7 @@
 //! The named models: the full SSUP model and the paper's ablations, each a set of switches
 //! the one agent loop in `mod.rs` reads.
 
-use super::AgentError;
+use super::{AgentConfig, AgentError};
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
@@ -58,9 +58,16 @@ impl Model {
         }
     }
 
-    /// Does the model score proposals with noisy internal simulations before acting?
+    /// Does the model always score proposals with noisy internal simulations before acting
+    /// (and learn from them)? `no-update` may imagine too: see [`Self::imagines`].
     pub fn simulates(self) -> bool {
         matches!(self, Model::Ssup | Model::NoPrior)
+    }
+
+    /// Does the model imagine proposals before acting under `cfg`: the models that
+    /// [`Self::simulates`], and `no-update` with `no_update_imagines`?
+    pub fn imagines(self, cfg: &AgentConfig) -> bool {
+        self.simulates() || (self == Model::NoUpdate && cfg.no_update_imagines)
     }
 
     /// Does a run start by scoring initial prior samples in imagination (the memory's first
