@@ -135,9 +135,9 @@ pub struct AgentConfig {
     /// the placements their imagination rules out (README, "The no-update ablation").
     pub no_update_imagines: bool,
     /// `no-update` only: the floor (px) of the normaliser of its imagined rewards, in place
-    /// of `reward_min_base` (none: `reward_min_base`). With 100 px and threshold 0.7 a draw
-    /// clears the threshold when the goal object comes within 30 px of the goal, or within
-    /// 30% of the no-action distance where that is over 100 px: where the scene alone brings
+    /// of `reward_min_base` (none: `reward_min_base`). With 150 px and threshold 0.7 a draw
+    /// clears the threshold when the goal object comes within 45 px of the goal, or within
+    /// 30% of the no-action distance where that is over 150 px: where the scene alone brings
     /// the goal object near the goal (Falling_A/B, Table_B, Prevention_A/B) nearly every
     /// draw clears it, as in the authors' no-update runs, which solve there no more often
     /// than raw prior draws.
@@ -344,7 +344,7 @@ impl Default for AgentConfig {
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
             no_update_imagines: true,
-            no_update_reward_min_base: Some(100.0),
+            no_update_reward_min_base: Some(150.0),
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
