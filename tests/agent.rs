@@ -314,6 +314,13 @@ fn config_loads_with_defaults_and_rejects_unknown_fields() {
     assert!(AgentConfig::from_json(r#"{"epsilon": 1.5}"#).is_err());
     let c = AgentConfig::from_json(r#"{"prior_under": "centre", "prior_under_reach": 2}"#).unwrap();
     assert_eq!((c.prior_under, c.prior_under_reach), (PriorUnder::Centre, 2.0));
+    let c = AgentConfig::from_json(r#"{"prior_under": "below_bottom", "prior_reject_top": true}"#).unwrap();
+    assert_eq!((c.prior_under, c.prior_reject_top), (PriorUnder::BelowBottom, true));
+    assert_eq!(
+        AgentConfig::from_json(r#"{"prior_under": "below_centre"}"#).unwrap().prior_under,
+        PriorUnder::BelowCentre
+    );
+    assert!(!AgentConfig::default().prior_reject_top);
     let e = AgentConfig::from_json(r#"{"prior_under_reach": -1}"#).unwrap_err().to_string();
     assert!(e.contains("prior_under_reach"), "{e}");
     assert!(AgentConfig::from_json(r#"{"prior_under": "middle"}"#).unwrap_err().to_string().contains("prior_under"));
@@ -858,6 +865,71 @@ fn centre_rule_sends_only_draws_level_with_the_centre_under_the_object() {
         assert!(far <= 10.0 * reach + 1e-9, "reach {reach}: a tool {far} px from the centre went under");
         assert!(reach == 1.0 || far > 10.0, "reach 2 never used its wider reach ({far} px)");
     }
+}
+
+/// `below_centre` and `below_bottom` move an overlapping draw under its object only when the
+/// tool's point lies below the object's centre (bottom edge); the other overlapping draws are
+/// resampled. On Prevention_A (blocker y 400-490, centre 445) obj1 (20 x 80) goes flush under
+/// the blocker (y 357) less often under each rule than under `overlap`, the plank obj3 (56 x 4,
+/// flush at 395) almost never under `below_bottom` (it overlaps only with its point within the
+/// blocker's height), and no draw that stays where it was drawn overlaps the blocker.
+#[test]
+fn below_rules_send_only_draws_under_the_centre_or_the_bottom_under_the_object() {
+    let physics = PhysicsConfig::default();
+    let level = catalog::load("Prevention_A").unwrap();
+    let checker = PlacementChecker::new(&level);
+    let flush = |under: PriorUnder, tool: &str, flush: f64| {
+        let prior = Prior::new(&level, &physics, 20.0, PriorY::Below, 200.0)
+            .unwrap()
+            .with_clearance(3.0)
+            .with_right_margin(0.0)
+            .with_reject_above(true)
+            .with_under(under, 1.0);
+        let p = Proposer::Prior(prior);
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        (0..1000)
+            .map(|_| p.sample_valid(&mut rng, &checker, tool, 1000).unwrap())
+            .filter(|&(x, y)| (440.0..=500.0).contains(&x) && (y - flush).abs() < 1e-9)
+            .count()
+    };
+    let (o1, c1, b1) = (
+        flush(PriorUnder::Overlap, "obj1", 357.0),
+        flush(PriorUnder::BelowCentre, "obj1", 357.0),
+        flush(PriorUnder::BelowBottom, "obj1", 357.0),
+    );
+    assert!(
+        o1 >= 100 && c1 >= 30 && b1 >= 30,
+        "obj1 flush under the blocker: overlap {o1}, below_centre {c1}, below_bottom {b1}"
+    );
+    assert!(c1 * 10 <= o1 * 8 && b1 * 10 <= o1 * 8, "obj1: overlap {o1}, below_centre {c1}, below_bottom {b1}");
+    let (o3, b3) = (flush(PriorUnder::Overlap, "obj3", 395.0), flush(PriorUnder::BelowBottom, "obj3", 395.0));
+    assert!(o3 >= 100 && b3 * 10 <= o3, "plank flush under the blocker: overlap {o3}, below_bottom {b3}");
+}
+
+/// `prior_reject_top`: a tool reaching above the scene is resampled instead of being moved
+/// 3 px under the ceiling. On Prevention_A obj1 (half-height 40) lands at y 557 often by
+/// default and never with the rule, and every draw still lies inside the scene.
+#[test]
+fn reject_top_resamples_tools_reaching_above_the_scene() {
+    let physics = PhysicsConfig::default();
+    let level = catalog::load("Prevention_A").unwrap();
+    let checker = PlacementChecker::new(&level);
+    let draws = |reject_top: bool| {
+        let prior = Prior::new(&level, &physics, 20.0, PriorY::Below, 200.0)
+            .unwrap()
+            .with_clearance(3.0)
+            .with_right_margin(0.0)
+            .with_reject_above(true)
+            .with_reject_top(reject_top);
+        let p = Proposer::Prior(prior);
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        (0..1000).map(|_| p.sample_valid(&mut rng, &checker, "obj1", 1000).unwrap()).collect::<Vec<_>>()
+    };
+    let at_ceiling = |v: &[(f64, f64)]| v.iter().filter(|&&(_, y)| (y - 557.0).abs() < 1e-9).count();
+    let (clamped, rejected) = (draws(false), draws(true));
+    assert!(at_ceiling(&clamped) >= 50, "default: {} of 1000 under the ceiling", at_ceiling(&clamped));
+    assert_eq!(at_ceiling(&rejected), 0);
+    assert!(rejected.iter().all(|&(_, y)| y + 40.0 <= 599.0), "a tool reaches above the scene");
 }
 
 /// Each `reward_norm` divides d_min by its own distance: `no_action` by the no-action run's

@@ -160,6 +160,9 @@ pub struct AgentConfig {
     /// Prior (`prior_y: "below"`): a point drawn above the scene is resampled instead of being
     /// moved under the ceiling.
     pub prior_reject_above: bool,
+    /// Prior (`prior_y: "below"`): a tool reaching above the scene is resampled instead of being
+    /// moved back under the ceiling.
+    pub prior_reject_top: bool,
     /// Prior (`prior_y: "below"`): which drawn points go just under their object: `overlap`
     /// (the tool would overlap it) or `centre` (the tool's bounding box holds its centre).
     pub prior_under: prior::PriorUnder,
@@ -355,6 +358,7 @@ impl Default for AgentConfig {
             prior_object_tries: 100,
             prior_object_weight: prior::ObjectWeight::Area,
             prior_reject_above: true,
+            prior_reject_top: false,
             prior_under: prior::PriorUnder::Overlap,
             prior_under_reach: 1.0,
             prior_until_reward: None,
@@ -758,6 +762,7 @@ impl Agent {
                     .with_x_tail(cfg.prior_x_tail_sd)
                     .with_object_tries(cfg.prior_object_tries)
                     .with_reject_above(cfg.prior_reject_above)
+                    .with_reject_top(cfg.prior_reject_top)
                     .with_under(cfg.prior_under, cfg.prior_under_reach)
                     .with_object_weight(cfg.prior_object_weight),
             ),

@@ -93,6 +93,13 @@ pub enum PriorUnder {
     /// (and is resampled when invalid). Thin tools and wide, thin objects then rarely end up
     /// underneath.
     Centre,
+    /// Only an overlapping point below the object's centre; one above it stays (and is
+    /// resampled): half the draws that would overlap go under.
+    BelowCentre,
+    /// Only an overlapping point below the object's bottom edge (only the tool's upper part
+    /// overlaps); the rest stay (and are resampled): a thin tool across an object's middle
+    /// is not moved under it.
+    BelowBottom,
 }
 
 /// The object-based prior of one level.
@@ -140,6 +147,9 @@ pub struct Prior {
     /// With `PriorUnder::Centre`: how far from the object's centre, in half-widths of the tool's
     /// bounding box, the tool's middle may be (1: the box holds the centre).
     pub under_reach: f64,
+    /// With `PriorY::Below`: a tool reaching above the scene's top stays where it was drawn (and
+    /// is resampled) instead of being moved back under the ceiling.
+    pub reject_top: bool,
 }
 
 impl Prior {
@@ -196,6 +206,7 @@ impl Prior {
             object_cdf: Vec::new(),
             under: PriorUnder::Overlap,
             under_reach: 1.0,
+            reject_top: false,
         })
     }
 
@@ -236,6 +247,12 @@ impl Prior {
     /// The same prior with points above the scene rejected (see [`Prior::reject_above`]).
     pub fn with_reject_above(mut self, reject: bool) -> Prior {
         self.reject_above = reject;
+        self
+    }
+
+    /// The same prior with tools reaching above the scene resampled (see [`Prior::reject_top`]).
+    pub fn with_reject_top(mut self, reject: bool) -> Prior {
+        self.reject_top = reject;
         self
     }
 
@@ -357,11 +374,14 @@ impl Prior {
             // whole-number heights under objects and on floors fit that, not the tool's box);
             // x is left as drawn (a tool through a side wall is resampled).
             let half = (hi.y - lo.y) / 2.0;
+            let overlaps = || {
+                let at = Vec2::new(x, y);
+                self.tool_shapes[ti].iter().any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)))
+            };
             let hits = match self.under {
-                PriorUnder::Overlap => {
-                    let at = Vec2::new(x, y);
-                    self.tool_shapes[ti].iter().any(|t| o.shapes.iter().any(|s| geom::overlaps(&t.translated(at), s)))
-                }
+                PriorUnder::Overlap => overlaps(),
+                PriorUnder::BelowCentre => y < o.y_centre && overlaps(),
+                PriorUnder::BelowBottom => y < o.y_min && overlaps(),
                 PriorUnder::Centre => {
                     let reach = self.under_reach * (hi.x - lo.x) / 2.0;
                     let mid = x + (lo.x + hi.x) / 2.0;
@@ -370,6 +390,7 @@ impl Prior {
             };
             let y = if hits { o.y_min - c - half } else { y };
             let (bottom, top) = (c + half, self.height - c - half);
+            let top = if self.reject_top { f64::INFINITY } else { top };
             return (x, if bottom <= top { y.clamp(bottom, top) } else { y });
         }
         let below = if side == 0.0 { y < o.y_centre } else { side < 0.0 };
