@@ -826,6 +826,16 @@ fn below_prior_puts_overlapping_draws_under_their_object() {
     assert!(g_under >= 30 && g_over >= 30, "gaussian: {g_under} under, {g_over} on the blocker of 1000");
 }
 
+/// The defaults' prior rules (`below`, 3 px clearance, no right margin, points above the scene
+/// redrawn), for the tests of one rule at a time.
+fn below_prior(level: &vtools::level::Level, physics: &PhysicsConfig) -> Prior {
+    Prior::new(level, physics, 20.0, PriorY::Below, 200.0)
+        .unwrap()
+        .with_clearance(3.0)
+        .with_right_margin(0.0)
+        .with_reject_above(true)
+}
+
 /// `prior_under: "centre"` sends a draw under its object only when the tool's box holds the
 /// object's centre (widened by `reach` tool half-widths): on Prevention_A the plank obj3
 /// (56 x 4) then rarely lands flush under the blocker (y 400 - 3 - 2 = 395), where
@@ -838,12 +848,7 @@ fn centre_rule_sends_only_draws_level_with_the_centre_under_the_object() {
     let level = catalog::load("Prevention_A").unwrap();
     let checker = PlacementChecker::new(&level);
     let draws = |under: PriorUnder, reach: f64, tool: &str, flush: f64| {
-        let prior = Prior::new(&level, &physics, 20.0, PriorY::Below, 200.0)
-            .unwrap()
-            .with_clearance(3.0)
-            .with_right_margin(0.0)
-            .with_reject_above(true)
-            .with_under(under, reach);
+        let prior = below_prior(&level, &physics).with_under(under, reach);
         let p = Proposer::Prior(prior);
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         (0..1000)
@@ -879,12 +884,7 @@ fn below_rules_send_only_draws_under_the_centre_or_the_bottom_under_the_object()
     let level = catalog::load("Prevention_A").unwrap();
     let checker = PlacementChecker::new(&level);
     let flush = |under: PriorUnder, tool: &str, flush: f64| {
-        let prior = Prior::new(&level, &physics, 20.0, PriorY::Below, 200.0)
-            .unwrap()
-            .with_clearance(3.0)
-            .with_right_margin(0.0)
-            .with_reject_above(true)
-            .with_under(under, 1.0);
+        let prior = below_prior(&level, &physics).with_under(under, 1.0);
         let p = Proposer::Prior(prior);
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         (0..1000)
@@ -915,12 +915,7 @@ fn reject_top_resamples_tools_reaching_above_the_scene() {
     let level = catalog::load("Prevention_A").unwrap();
     let checker = PlacementChecker::new(&level);
     let draws = |reject_top: bool| {
-        let prior = Prior::new(&level, &physics, 20.0, PriorY::Below, 200.0)
-            .unwrap()
-            .with_clearance(3.0)
-            .with_right_margin(0.0)
-            .with_reject_above(true)
-            .with_reject_top(reject_top);
+        let prior = below_prior(&level, &physics).with_reject_top(reject_top);
         let p = Proposer::Prior(prior);
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         (0..1000).map(|_| p.sample_valid(&mut rng, &checker, "obj1", 1000).unwrap()).collect::<Vec<_>>()
