@@ -164,7 +164,8 @@ pub struct AgentConfig {
     /// moved back under the ceiling.
     pub prior_reject_top: bool,
     /// Prior (`prior_y: "below"`): which drawn points go just under their object: `overlap`
-    /// (the tool would overlap it) or `centre` (the tool's bounding box holds its centre).
+    /// (the tool would overlap it), `centre` (the tool's bounding box holds its centre),
+    /// `below_centre` or `below_bottom` (an overlapping point below its centre or bottom edge).
     pub prior_under: prior::PriorUnder,
     /// With `prior_under: "centre"`: how far the tool's middle may be from the object's centre,
     /// in half-widths of the tool's bounding box (1: the box holds the centre).

@@ -87,9 +87,9 @@ test('the overlay layers toggle from the panel and the URL; labels are large, ha
     for (const name of ['Policy ellipses', 'Samples & proposals', 'Imagined paths', 'Attempt rings', 'Reward labels']) {
       assert.ok(legend.includes(name), `the legend names "${name}"`);
     }
-    // A known state: Basic, seed 0, one step at a time until the first real attempt has been
+    // A known state: Basic, seed 13, one step at a time until the first real attempt has been
     // played and the model imagines again.
-    await configure(page, { model: 'ssup', seed: 0, paths: true });
+    await configure(page, { model: 'ssup', seed: 13, paths: true });
     const step = async () => {
       const n = (await page.evaluate(() => window.vtools.watch.stats()?.events)) ?? 0;
       await page.click('#watch-step');
@@ -141,7 +141,7 @@ test('the overlay layers toggle from the panel and the URL; labels are large, ha
     await overlayPixels(page);
     const done = await page.evaluate(() => window.vtools.watch.overlay());
     const attempts = await page.evaluate(() => window.vtools.watch.attempts());
-    // Basic seed 0: two attempts at the same spot, numbered once as a pair, not on top of each other.
+    // Basic seed 13: two attempts at the same spot, numbered once as a pair, not on top of each other.
     assert.equal(done.rings, attempts.length);
     assert.ok(attempts.length === 2 && attempts[0].x === attempts[1].x && attempts[0].y === attempts[1].y, JSON.stringify(attempts));
     assert.deepEqual(done.labels.map((l) => l.text), ['1, 2']);
