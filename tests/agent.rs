@@ -826,8 +826,8 @@ fn below_prior_puts_overlapping_draws_under_their_object() {
     assert!(g_under >= 30 && g_over >= 30, "gaussian: {g_under} under, {g_over} on the blocker of 1000");
 }
 
-/// The defaults' prior rules (`below`, 3 px clearance, no right margin, points above the scene
-/// redrawn), for the tests of one rule at a time.
+/// The `below` prior with 3 px clearance, no right margin and points above the scene redrawn,
+/// for the tests of one rule at a time.
 fn below_prior(level: &vtools::level::Level, physics: &PhysicsConfig) -> Prior {
     Prior::new(level, physics, 20.0, PriorY::Below, 200.0)
         .unwrap()
@@ -877,7 +877,7 @@ fn centre_rule_sends_only_draws_level_with_the_centre_under_the_object() {
 /// resampled. On Prevention_A (blocker y 400-490, centre 445) obj1 (20 x 80) goes flush under
 /// the blocker (y 357) less often under each rule than under `overlap`, the plank obj3 (56 x 4,
 /// flush at 395) almost never under `below_bottom` (it overlaps only with its point within the
-/// blocker's height), and no draw that stays where it was drawn overlaps the blocker.
+/// blocker's height).
 #[test]
 fn below_rules_send_only_draws_under_the_centre_or_the_bottom_under_the_object() {
     let physics = PhysicsConfig::default();
