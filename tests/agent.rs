@@ -280,9 +280,30 @@ fn no_update_reward_floor_scales_its_imagined_rewards_and_leaves_the_full_model_
 }
 
 #[test]
+fn no_update_takes_its_own_number_of_proposals_and_the_full_model_its_own() {
+    // A threshold nothing clears: every placement comes after exactly T proposals.
+    let cfg = |t| AgentConfig { threshold: 1.0, max_proposals: 4, no_update_max_proposals: t, ..small() };
+    let lens = |t| -> Vec<usize> {
+        batches(&events("Catapult", Model::NoUpdate, &cfg(t), 1)).iter().map(|(b, _)| b.len()).collect()
+    };
+    let (own, shared) = (lens(Some(2)), lens(None));
+    assert!(!own.is_empty() && own.iter().all(|&n| n == 2), "{own:?}");
+    assert!(!shared.is_empty() && shared.iter().all(|&n| n == 4), "{shared:?}");
+    // The full model reads `max_proposals` only.
+    let full = |t| events("Catapult", Model::Ssup, &cfg(t), 1);
+    assert_eq!(full(Some(2)), full(None));
+}
+
+#[test]
 fn fallback_last_acts_on_the_last_proposal_and_best_on_the_best() {
     // A threshold no reward clears: every placement is the fallback after T proposals.
-    let base = AgentConfig { no_update_imagines: true, threshold: 1.0, max_proposals: 4, ..small() };
+    let base = AgentConfig {
+        no_update_imagines: true,
+        threshold: 1.0,
+        max_proposals: 4,
+        no_update_max_proposals: None,
+        ..small()
+    };
     let last = AgentConfig { fallback: vtools::agent::Fallback::Last, ..base.clone() };
     let mut differs = 0;
     for seed in 0..4 {
@@ -324,6 +345,9 @@ fn config_loads_with_defaults_and_rejects_unknown_fields() {
     let e = AgentConfig::from_json(r#"{"prior_under_reach": -1}"#).unwrap_err().to_string();
     assert!(e.contains("prior_under_reach"), "{e}");
     assert!(AgentConfig::from_json(r#"{"prior_under": "middle"}"#).unwrap_err().to_string().contains("prior_under"));
+    let e = AgentConfig::from_json(r#"{"no_update_max_proposals": 0}"#).unwrap_err().to_string();
+    assert!(e.contains("no_update_max_proposals must be at least 1"), "{e}");
+    assert_eq!(AgentConfig::default().no_update_max_proposals, Some(3));
     let e = AgentConfig::from_json(r#"{"no_update_reward_min_base": 0}"#).unwrap_err().to_string();
     assert!(e.contains("no_update_reward_min_base must be positive"), "{e}");
     assert_eq!(

@@ -135,13 +135,18 @@ pub struct AgentConfig {
     /// the placements their imagination rules out (README, "The no-update ablation").
     pub no_update_imagines: bool,
     /// `no-update` only: the floor (px) of the normaliser of its imagined rewards, in place
-    /// of `reward_min_base` (none: `reward_min_base`). With 150 px and threshold 0.7 a draw
-    /// clears the threshold when the goal object comes within 45 px of the goal, or within
-    /// 30% of the no-action distance where that is over 150 px: where the scene alone brings
-    /// the goal object near the goal (Falling_A/B, Table_B, Prevention_A/B) nearly every
-    /// draw clears it, as in the authors' no-update runs, which solve there no more often
-    /// than raw prior draws.
+    /// of `reward_min_base` (none: `reward_min_base`). With 100 px and threshold 0.7 a draw
+    /// clears the threshold when the goal object comes within 30 px of the goal, or within
+    /// 30% of the no-action distance where that is over 100 px: where the scene alone brings
+    /// the goal object near the goal (Falling_A/B, Table_B) nearly every draw clears it, as
+    /// in the authors' no-update runs, which solve there no more often than raw prior draws.
     pub no_update_reward_min_base: Option<f64>,
+    /// `no-update` only: T, the proposals of one placement before it acts on the best of them,
+    /// in place of `max_proposals` (none: `max_proposals`). With 3 instead of 5 its imagination
+    /// filters as much as the authors' no-update runs show on the levels whose goal object
+    /// starts far from the goal (Unsupport, Chaining, Launch_B, Towers_B: README, "The
+    /// no-update ablation").
+    pub no_update_max_proposals: Option<usize>,
     /// Largest change of a log-sd in one update.
     pub max_step: f64,
     /// Precondition the Gaussian part of the REINFORCE step by the inverse Fisher
@@ -348,7 +353,8 @@ impl Default for AgentConfig {
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
             no_update_imagines: true,
-            no_update_reward_min_base: Some(150.0),
+            no_update_reward_min_base: Some(100.0),
+            no_update_max_proposals: Some(3),
             max_step: 0.5,
             natural_gradient: false,
             n_init_per_tool: 3,
@@ -416,6 +422,9 @@ impl AgentConfig {
         }
         if self.max_attempts == 0 || self.max_proposals == 0 || self.max_resample == 0 {
             return bad("max_attempts, max_proposals and max_resample must be at least 1");
+        }
+        if self.no_update_max_proposals == Some(0) {
+            return bad("no_update_max_proposals must be at least 1");
         }
         if !(0.0..=1.0).contains(&self.epsilon) {
             return bad("epsilon must be within [0, 1]");
@@ -1031,6 +1040,14 @@ impl Agent {
         (total / n as f64, paths)
     }
 
+    /// T: proposals of one placement before the fallback (`no-update` reads its own).
+    fn max_proposals(&self) -> usize {
+        match self.cfg.no_update_max_proposals {
+            Some(t) if self.model == Model::NoUpdate => t,
+            _ => self.cfg.max_proposals,
+        }
+    }
+
     fn clamp(&self) -> reward::Clamp {
         let min_base = match self.cfg.no_update_reward_min_base {
             Some(b) if self.model == Model::NoUpdate => b,
@@ -1112,7 +1129,7 @@ impl Agent {
             let last = c.clone();
             self.remember(c);
             self.since_action += 1;
-            if self.since_action >= self.cfg.max_proposals {
+            if self.since_action >= self.max_proposals() {
                 let act = match self.cfg.fallback {
                     Fallback::Best => self.take_best(),
                     Fallback::Last => self.take(last),
