@@ -129,8 +129,9 @@ pub struct AgentConfig {
     pub counterfactual_real_weight: f64,
     /// `no-update`: each placement is chosen as the full model chooses a proposal (fresh
     /// prior draws scored in imagination, the first whose mean reward exceeds `threshold`,
-    /// else after `max_proposals` the best of them), with nothing learnt or kept from one
-    /// placement to the next; off: each placement is a fresh prior draw, nothing imagined.
+    /// else after `no_update_max_proposals` the best of them), with nothing learnt or kept
+    /// from one placement to the next; off: each placement is a fresh prior draw, nothing
+    /// imagined.
     /// On by default: the authors' no-update runs avoid, on Towers_A, Bridge and Table_A,
     /// the placements their imagination rules out (README, "The no-update ablation").
     pub no_update_imagines: bool,
