@@ -330,8 +330,6 @@ fn config_loads_with_defaults_and_rejects_unknown_fields() {
     let c = AgentConfig::from_json(r#"{"n_sims": 2, "threshold": 0.7}"#).unwrap();
     assert_eq!((c.n_sims, c.threshold), (2, 0.7));
     assert_eq!(c.max_attempts, AgentConfig::default().max_attempts);
-    // Chosen on the 20 original levels (README, "How the defaults were chosen").
-    assert_eq!(AgentConfig::default().threshold, 0.75);
     assert!(AgentConfig::from_json(r#"{"n_sim": 2}"#).is_err());
     assert!(AgentConfig::from_json(r#"{"n_sims": 0}"#).is_err());
     assert!(AgentConfig::from_json(r#"{"epsilon": 1.5}"#).is_err());

@@ -80,9 +80,7 @@ pub struct AgentConfig {
     pub n_sims: usize,
     /// T: proposals without acting before acting on the best imagined action.
     pub max_proposals: usize,
-    /// Act on a proposal whose mean imagined reward exceeds this. 0.75 rather than 0.7: on
-    /// Catapult a flat board on the catapult's arm imagines about 0.74 wherever it lies and never
-    /// solves, so at 0.7 it is acted on again and again (README, "How the defaults were chosen").
+    /// Act on a proposal whose mean imagined reward exceeds this.
     pub threshold: f64,
     /// Probability of proposing from the prior instead of the policy.
     pub epsilon: f64,
@@ -138,9 +136,9 @@ pub struct AgentConfig {
     /// the placements their imagination rules out (README, "The no-update ablation").
     pub no_update_imagines: bool,
     /// `no-update` only: the floor (px) of the normaliser of its imagined rewards, in place
-    /// of `reward_min_base` (none: `reward_min_base`). With 100 px and threshold 0.75 a draw
-    /// clears the threshold when the goal object comes within 25 px of the goal, or within
-    /// 25% of the no-action distance where that is over 100 px: where the scene alone brings
+    /// of `reward_min_base` (none: `reward_min_base`). With 100 px and threshold 0.7 a draw
+    /// clears the threshold when the goal object comes within 30 px of the goal, or within
+    /// 30% of the no-action distance where that is over 100 px: where the scene alone brings
     /// the goal object near the goal (Falling_A/B, Table_B) nearly every draw clears it, as
     /// in the authors' no-update runs, which solve there no more often than raw prior draws.
     pub no_update_reward_min_base: Option<f64>,
@@ -340,7 +338,7 @@ impl Default for AgentConfig {
         AgentConfig {
             n_sims: 4,
             max_proposals: 5,
-            threshold: 0.75,
+            threshold: 0.7,
             epsilon: 0.2,
             learning_rate: 0.1,
             learning_rate_real: Some(500.0),
