@@ -76,6 +76,9 @@ pub enum CompareError {
     NoCommonLevels { humans: Vec<String>, model: Vec<String> },
 }
 
+/// Mixed into the seed of the runs-only resamples ([`Fit::r_ci_runs`]).
+const RUNS_ONLY_STREAM: u64 = 0x5255_4e53; // "RUNS"
+
 /// Bootstrap settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Options {
@@ -316,6 +319,10 @@ pub struct Fit {
     /// Bootstrap 95% intervals (`None` without resamples).
     pub r_ci: Option<[f64; 2]>,
     pub rmse_ci: Option<[f64; 2]>,
+    /// The 95% interval of r when only the model's runs are resampled and the people stay as
+    /// recorded: how far another file of the same number of runs of the same model could land
+    /// from this r, which is what a target on this r (against these people) has to allow for.
+    pub r_ci_runs: Option<[f64; 2]>,
     /// Means over levels.
     pub human_mean: f64,
     pub model_mean: f64,
@@ -377,7 +384,7 @@ fn mean(xs: &[f64]) -> f64 {
 }
 
 /// Percentile interval (linear interpolation between order statistics); `None` if empty.
-fn interval(mut v: Vec<f64>) -> Option<[f64; 2]> {
+pub(crate) fn interval(mut v: Vec<f64>) -> Option<[f64; 2]> {
     if v.is_empty() {
         return None;
     }
@@ -482,12 +489,27 @@ pub fn compare_units(
     }
     let [acc_r, acc_e, att_r, att_e, h_att, m_att] = boot.map(interval);
 
+    // The people fixed, the runs resampled: a second stream, so the intervals above stay as
+    // they were for the same seed.
+    let mut rng = ChaCha8Rng::seed_from_u64(opts.seed ^ RUNS_ONLY_STREAM);
+    let mut runs_only: [Vec<f64>; 2] = Default::default();
+    for _ in 0..opts.bootstrap {
+        for (i, (_, m)) in pairs.iter().enumerate() {
+            resample(m, &mut rng, &mut mb);
+            (bma[i], bmt[i]) = (accuracy(&mb), mean_attempts(&mb));
+        }
+        runs_only[0].extend(pearson(&ha, &bma));
+        runs_only[1].extend(pearson(&ht, &bmt));
+    }
+    let [acc_r_runs, att_r_runs] = runs_only.map(interval);
+
     Ok(Comparison {
         accuracy: Fit {
             r: point.acc_r,
             rmse: point.acc_rmse,
             r_ci: acc_r,
             rmse_ci: acc_e,
+            r_ci_runs: acc_r_runs,
             human_mean: mean(&ha),
             model_mean: mean(&ma),
         },
@@ -496,6 +518,7 @@ pub fn compare_units(
             rmse: point.att_rmse,
             r_ci: att_r,
             rmse_ci: att_e,
+            r_ci_runs: att_r_runs,
             human_mean: point.human_att,
             model_mean: point.model_att,
         },

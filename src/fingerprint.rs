@@ -50,6 +50,9 @@ pub struct LevelPrint {
     pub repeat_after_spot: f64,
     pub policy: f64,
     pub policy_first: f64,
+    /// Each run's `TotalAttempts` (the resampling unit of [`bootstrap`]).
+    #[serde(skip)]
+    totals: Vec<i64>,
     /// Counts behind the pooled shares.
     #[serde(skip)]
     repeats: usize,
@@ -170,6 +173,7 @@ struct LevelSums {
     tools: BTreeMap<String, usize>,
     policy: usize,
     policy_first: usize,
+    totals: Vec<i64>,
 }
 
 impl LevelSums {
@@ -178,6 +182,7 @@ impl LevelSums {
         // The first placement's TotalAttempts, as the paper's statistics read it.
         let total = a.total;
         self.runs += 1;
+        self.totals.push(total);
         if (1..UNSOLVED_TOTAL).contains(&total) {
             self.solved += 1;
             for s in self.solved_at.iter_mut().skip(total as usize - 1) {
@@ -220,7 +225,9 @@ impl LevelSums {
         *self.tools.entry(a.tool).or_default() += 1;
     }
 
-    fn print(self) -> LevelPrint {
+    fn print(mut self) -> LevelPrint {
+        // Sorted, so resamples depend on the runs and not on the order the file lists them in.
+        self.totals.sort_unstable();
         let n = self.runs as f64;
         let share = |k: usize, d: usize| if d == 0 { 0.0 } else { k as f64 / d as f64 };
         LevelPrint {
@@ -241,6 +248,7 @@ impl LevelSums {
             policy_first: self.policy_first as f64 / n,
             repeats: self.repeats,
             repeats_after_spot: self.repeats_after_spot,
+            totals: self.totals,
         }
     }
 }
@@ -383,6 +391,70 @@ pub struct ModelComparison {
     /// Levels in one file only.
     pub model_only: Vec<String>,
     pub reference_only: Vec<String>,
+    /// Bootstrap 95% intervals of the statistics of [`RESAMPLED`], by name (empty until
+    /// [`bootstrap`] fills them).
+    pub intervals: BTreeMap<String, StatIntervals>,
+}
+
+/// The statistics [`bootstrap`] resamples: those read off each run's `TotalAttempts`.
+pub const RESAMPLED: [&str; 3] = ["solve", "first", "attempts"];
+
+/// Percentile bootstrap 95% intervals of one statistic's agreement across levels.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct StatIntervals {
+    /// Of Pearson r (`None` when every resample had a constant side).
+    pub r: Option<[f64; 2]>,
+    /// Of the mean absolute difference.
+    pub mad: Option<[f64; 2]>,
+}
+
+/// Fills `cmp.intervals` from `resamples` resamples (0: leaves them empty) that draw each
+/// level's runs with replacement, in both files independently. The run noise of the two files
+/// is in the intervals: a file compared with itself gets a `mad` interval of what two files of
+/// the same model and size differ by (its point value is 0), the floor under any target on
+/// that difference.
+pub fn bootstrap(cmp: &mut ModelComparison, resamples: usize, seed: u64) {
+    use rand::{Rng, SeedableRng};
+    cmp.intervals.clear();
+    if resamples == 0 {
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let stat = |name: &str, t: &[i64]| {
+        let n = t.len().max(1) as f64;
+        match name {
+            "solve" => t.iter().filter(|&&v| v < UNSOLVED_TOTAL).count() as f64 / n,
+            "first" => t.iter().filter(|&&v| v == 1).count() as f64 / n,
+            _ => t.iter().map(|&v| v.clamp(0, ATTEMPT_CAP) as f64).sum::<f64>() / n,
+        }
+    };
+    let mut draws: BTreeMap<&str, (Vec<f64>, Vec<f64>)> = RESAMPLED.iter().map(|&s| (s, Default::default())).collect();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let mut xs: BTreeMap<&str, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    for _ in 0..resamples {
+        xs.clear();
+        for [m, r] in cmp.levels.values() {
+            for (src, out) in [(&m.totals, &mut a), (&r.totals, &mut b)] {
+                out.clear();
+                out.extend((0..src.len()).map(|_| src[rng.random_range(0..src.len())]));
+            }
+            for name in RESAMPLED {
+                let e = xs.entry(name).or_default();
+                e.0.push(stat(name, &a));
+                e.1.push(stat(name, &b));
+            }
+        }
+        for (name, (x, y)) in &xs {
+            let fit = StatFit::new(x, y);
+            let d = draws.get_mut(name).expect("every resampled statistic has a slot");
+            d.0.extend(fit.r);
+            d.1.push(fit.mad);
+        }
+    }
+    for (name, (r, mad)) in draws {
+        let iv = StatIntervals { r: crate::compare::interval(r), mad: crate::compare::interval(mad) };
+        cmp.intervals.insert(name.to_string(), iv);
+    }
 }
 
 /// Compares two run files level by level.
@@ -433,5 +505,6 @@ pub fn compare_prints(a: BTreeMap<String, LevelPrint>, b: BTreeMap<String, Level
         reference_only: b.keys().filter(|k| !a.contains_key(*k)).cloned().collect(),
         levels,
         fits,
+        intervals: BTreeMap::new(),
     }
 }

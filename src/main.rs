@@ -550,7 +550,7 @@ fn run(cli: &Cli) -> Result<(), String> {
                 compare_cmd(model, h, plot.as_deref(), *json, *seed, *bootstrap, *skip_bad)?;
             }
             if let Some(r) = reference {
-                compare_models_cmd(model, r, plot.as_deref(), *json)?;
+                compare_models_cmd(model, r, plot.as_deref(), *json, *seed, *bootstrap)?;
             }
         }
         Command::Agent { level, model, seed, config } => {
@@ -903,9 +903,17 @@ fn read_prints(path: &Path) -> Result<BTreeMap<String, vtools::fingerprint::Leve
     Ok(fp.finish())
 }
 
-fn compare_models_cmd(model: &Path, reference: &Path, plot: Option<&Path>, json: bool) -> Result<(), String> {
+fn compare_models_cmd(
+    model: &Path,
+    reference: &Path,
+    plot: Option<&Path>,
+    json: bool,
+    seed: u64,
+    bootstrap: usize,
+) -> Result<(), String> {
     use vtools::fingerprint;
-    let cmp = fingerprint::compare_prints(read_prints(model)?, read_prints(reference)?);
+    let mut cmp = fingerprint::compare_prints(read_prints(model)?, read_prints(reference)?);
+    fingerprint::bootstrap(&mut cmp, bootstrap, seed);
     if cmp.levels.is_empty() {
         return Err(format!("no level is in both {} and {}", model.display(), reference.display()));
     }
@@ -953,6 +961,12 @@ fn compare_models_cmd(model: &Path, reference: &Path, plot: Option<&Path>, json:
             f.mad,
             format!("{:.3} / {:.3}", f.model_mean, f.reference_mean)
         );
+    }
+    if !cmp.intervals.is_empty() {
+        out!("{bootstrap} bootstrap resamples of each file's runs (seed {seed}), 95% intervals:");
+        for (name, iv) in &cmp.intervals {
+            out!("{name:<17} r {:<16} mean|d| {}", ci(iv.r), ci(iv.mad));
+        }
     }
     out!("repeats among all placements: {:.3} / {:.3}", cmp.repeat_pooled[0], cmp.repeat_pooled[1]);
     out!(
@@ -1026,7 +1040,9 @@ fn compare_cmd(
     let r = |r: Option<f64>| r.map(|r| format!("{r:.3}")).unwrap_or_else(|| "undefined".into());
     out!("{} levels, {bootstrap} bootstrap resamples (seed {seed}), 95% intervals in brackets", cmp.levels.len());
     for (name, f) in [("accuracy", &cmp.accuracy), ("attempts", &cmp.attempts)] {
-        out!("{name:<9} r {} {}  RMSE {:.3} {}", r(f.r), ci(f.r_ci), f.rmse, ci(f.rmse_ci));
+        let runs =
+            f.r_ci_runs.map(|c| format!("  r with the runs alone resampled {}", ci(Some(c)))).unwrap_or_default();
+        out!("{name:<9} r {} {}  RMSE {:.3} {}{runs}", r(f.r), ci(f.r_ci), f.rmse, ci(f.rmse_ci));
     }
     let a = &cmp.mean_attempts;
     out!("mean attempts  human {:.3} {}  model {:.3} {}", a.human, ci(a.human_ci), a.model, ci(a.model_ci));

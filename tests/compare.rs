@@ -257,6 +257,31 @@ fn reproduces_the_paper_on_published_data() {
         let [lo, hi] = ci.unwrap();
         assert!(lo < point && point < hi && hi <= lo + 1.0, "{lo} {point} {hi}");
     }
+    // With only the runs resampled (the people as recorded) the interval is narrower, and a
+    // file of 250 runs per level of the authors' own model lands below 0.86 as often as not:
+    // its lower end is about 0.83.
+    for (f, point) in [(&c.accuracy, acc_r), (&c.attempts, att_r)] {
+        let ([lo, hi], [rlo, rhi]) = (f.r_ci.unwrap(), f.r_ci_runs.unwrap());
+        assert!(rlo < point && point < rhi && rhi - rlo < hi - lo, "{rlo} {point} {rhi} against {lo} {hi}");
+    }
+    let [lo, hi] = c.accuracy.r_ci_runs.unwrap();
+    assert!(0.81 < lo && lo < 0.85 && 0.87 < hi && hi < 0.9, "{lo} {hi}");
+}
+
+#[test]
+fn runs_only_interval_is_the_point_when_runs_agree() {
+    // Every run of a level alike: resampling runs cannot move r, whatever the people do.
+    let (h, _) = tiny();
+    let m = model(&[("A", 0, 1), ("A", 1, 1), ("B", 0, 4), ("B", 1, 4), ("C", 0, 11), ("C", 1, 11)]);
+    let c = compare::compare_csv("h", &h, "m", &m, &opts(200, 3)).unwrap().0;
+    let r = c.accuracy.r.unwrap();
+    let [lo, hi] = c.accuracy.r_ci_runs.unwrap();
+    assert!(close(lo, r, 1e-12) && close(hi, r, 1e-12), "{lo} {r} {hi}");
+    let [lo, hi] = c.accuracy.r_ci.unwrap();
+    assert!(lo < hi, "people resampled: {lo} {hi}");
+    // No resamples, no intervals.
+    let c = compare::compare_csv("h", &h, "m", &m, &opts(0, 3)).unwrap().0;
+    assert_eq!((c.accuracy.r_ci_runs, c.attempts.r_ci_runs), (None, None));
 }
 
 fn cli(args: &[&str]) -> (bool, String, String) {

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use vtools::data::read_model_rows;
-use vtools::fingerprint::{compare_models, fingerprint, LevelPrint};
+use vtools::fingerprint::{bootstrap, compare_models, fingerprint, LevelPrint};
 
 const HEADER: &str = "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\n";
 
@@ -85,6 +85,56 @@ fn comparison_of_a_file_with_itself_is_perfect_and_levels_must_match() {
     assert_eq!(c.reference_only, ["B", "C"]);
     // One level: no correlation.
     assert_eq!(c.fits["solve"].r, None);
+}
+
+#[test]
+fn bootstrap_intervals_measure_run_noise() {
+    // Every run of a level alike: resampling changes nothing, so a file against itself has
+    // intervals of exactly 0 difference and r 1.
+    let mut t = String::from(HEADER);
+    for (lv, total, runs) in [("A", 1, 4), ("B", 3, 3), ("C", 11, 5)] {
+        for idx in 0..runs {
+            for k in 0..total.min(11) {
+                t += &format!("{lv},{idx},{k},{total},obj1,1.5,2.5\n");
+            }
+        }
+    }
+    let r = rows(&t);
+    let mut c = compare_models(&r, &r);
+    assert!(c.intervals.is_empty());
+    bootstrap(&mut c, 0, 1);
+    assert!(c.intervals.is_empty());
+    bootstrap(&mut c, 200, 1);
+    assert_eq!(c.intervals.keys().collect::<Vec<_>>(), ["attempts", "first", "solve"]);
+    for (name, iv) in &c.intervals {
+        assert_eq!(iv.mad, Some([0.0, 0.0]), "{name}");
+        let [lo, hi] = iv.r.unwrap();
+        assert!(close(lo, 1.0, 1e-12) && close(hi, 1.0, 1e-12), "{name} {lo} {hi}");
+    }
+
+    // The authors' full model against itself: the point difference is 0, but two files of
+    // 250 runs per level of one model differ in first placements by 0.019-0.038 (two
+    // binomial shares of 250: about 0.028 on average), which a target of 0.05 leaves room for.
+    let a = authors("ssup_full.csv");
+    let mut c = compare_models(&a, &a);
+    bootstrap(&mut c, 300, 7);
+    assert_eq!(c.fits["first"].mad, 0.0);
+    let [lo, hi] = c.intervals["first"].mad.unwrap();
+    assert!(0.012 < lo && lo < 0.025 && 0.03 < hi && hi < 0.045, "{lo} {hi}");
+    let [lo, hi] = c.intervals["solve"].r.unwrap();
+    assert!(0.97 < lo && hi < 1.0, "{lo} {hi}");
+    // Seeded: the same seed gives the same intervals, another seed others.
+    let mut again = compare_models(&a, &a);
+    bootstrap(&mut again, 300, 7);
+    assert_eq!(again.intervals, c.intervals);
+    bootstrap(&mut again, 300, 8);
+    assert_ne!(again.intervals, c.intervals);
+
+    // The no-update ablation against the full model: far apart beyond the noise.
+    let mut c = compare_models(&authors("ablations_pri_phys.csv"), &a);
+    bootstrap(&mut c, 200, 7);
+    let [lo, hi] = c.intervals["first"].mad.unwrap();
+    assert!(lo < c.fits["first"].mad && c.fits["first"].mad < hi && lo > 0.15, "{lo} {hi}");
 }
 
 fn data(name: &str) -> PathBuf {
@@ -218,6 +268,13 @@ fn cli_reference_table_json_and_plot() {
         assert!(v["fits"][k]["rmse"].is_number(), "{k}");
     }
     assert!(close(v["fits"]["first"]["reference_mean"].as_f64().unwrap(), 0.422, 0.0005));
+    // The default 1000 resamples: intervals in the table and the JSON; none with 0.
+    assert!(out.contains("1000 bootstrap resamples of each file's runs (seed 0), 95% intervals:"), "{out}");
+    let line = out.lines().find(|l| l.starts_with("first ") && l.contains("mean|d| [")).unwrap();
+    assert!(line.contains(" r ["), "{line}");
+    assert_eq!(v["intervals"]["first"]["mad"].as_array().unwrap().len(), 2);
+    let (ok, out0, err) = cli(&[&args[..], &["--bootstrap", "0"]].concat());
+    assert!(ok && !out0.contains("bootstrap resamples of each file"), "{err}");
     let svg = std::fs::read_to_string(dir.join("fingerprint.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("Falling_A") && svg.contains("first: r ="));
     std::fs::remove_dir_all(&dir).unwrap();
