@@ -154,7 +154,8 @@ enum Command {
         json: bool,
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Bootstrap resamples (0: no intervals).
+        /// Bootstrap resamples (0: no intervals): participants and runs for --humans (and the runs alone
+        /// for a second interval of each r), both files' runs for --reference.
         #[arg(long, default_value_t = 1000)]
         bootstrap: usize,
         /// Leave out unreadable rows of the --humans file too (each reported on stderr, with a
