@@ -154,6 +154,16 @@ impl RunState {
     }
 }
 
+/// Whether a run with this `TotalAttempts` solved its level.
+fn solves(total: i64) -> bool {
+    (1..UNSOLVED_TOTAL).contains(&total)
+}
+
+/// The placements a run with this `TotalAttempts` counts for `attempts`.
+fn counted_attempts(total: i64) -> f64 {
+    total.clamp(0, ATTEMPT_CAP) as f64
+}
+
 /// A level's sums over its runs.
 #[derive(Clone, Debug, Default)]
 struct LevelSums {
@@ -183,14 +193,14 @@ impl LevelSums {
         let total = a.total;
         self.runs += 1;
         self.totals.push(total);
-        if (1..UNSOLVED_TOTAL).contains(&total) {
+        if solves(total) {
             self.solved += 1;
             for s in self.solved_at.iter_mut().skip(total as usize - 1) {
                 *s += 1;
             }
         }
         self.first += (total == 1) as usize;
-        self.attempts += total.clamp(0, ATTEMPT_CAP) as f64;
+        self.attempts += counted_attempts(total);
         // A repeat is a placement equal (tool, x, y) to an earlier one of the run.
         run.placements.sort_by_key(|p| p.at);
         let mut seen = HashSet::new();
@@ -391,13 +401,19 @@ pub struct ModelComparison {
     /// Levels in one file only.
     pub model_only: Vec<String>,
     pub reference_only: Vec<String>,
-    /// Bootstrap 95% intervals of the statistics of [`RESAMPLED`], by name (empty until
+    /// Bootstrap 95% intervals of `solve`, `first` and `attempts`, by name (empty until
     /// [`bootstrap`] fills them).
     pub intervals: BTreeMap<String, StatIntervals>,
 }
 
-/// The statistics [`bootstrap`] resamples: those read off each run's `TotalAttempts`.
-pub const RESAMPLED: [&str; 3] = ["solve", "first", "attempts"];
+/// The statistics [`bootstrap`] resamples: those read off each run's `TotalAttempts`, each a
+/// level's value from its runs' totals (the definitions of [`LevelSums::add`]).
+type TotalsStat = fn(&[i64]) -> f64;
+const RESAMPLED: [(&str, TotalsStat); 3] = [
+    ("solve", |t| t.iter().filter(|&&v| solves(v)).count() as f64 / t.len().max(1) as f64),
+    ("first", |t| t.iter().filter(|&&v| v == 1).count() as f64 / t.len().max(1) as f64),
+    ("attempts", |t| t.iter().map(|&v| counted_attempts(v)).sum::<f64>() / t.len().max(1) as f64),
+];
 
 /// Percentile bootstrap 95% intervals of one statistic's agreement across levels.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -420,38 +436,33 @@ pub fn bootstrap(cmp: &mut ModelComparison, resamples: usize, seed: u64) {
         return;
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let stat = |name: &str, t: &[i64]| {
-        let n = t.len().max(1) as f64;
-        match name {
-            "solve" => t.iter().filter(|&&v| v < UNSOLVED_TOTAL).count() as f64 / n,
-            "first" => t.iter().filter(|&&v| v == 1).count() as f64 / n,
-            _ => t.iter().map(|&v| v.clamp(0, ATTEMPT_CAP) as f64).sum::<f64>() / n,
-        }
-    };
-    let mut draws: BTreeMap<&str, (Vec<f64>, Vec<f64>)> = RESAMPLED.iter().map(|&s| (s, Default::default())).collect();
+    // Per statistic, in the order of RESAMPLED: the resampled r and mean |diff| values, and
+    // one resample's per-level values of both files.
+    let mut draws: [(Vec<f64>, Vec<f64>); RESAMPLED.len()] = Default::default();
+    let mut values: [(Vec<f64>, Vec<f64>); RESAMPLED.len()] = Default::default();
     let (mut a, mut b) = (Vec::new(), Vec::new());
-    let mut xs: BTreeMap<&str, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
     for _ in 0..resamples {
-        xs.clear();
+        for (x, y) in &mut values {
+            x.clear();
+            y.clear();
+        }
         for [m, r] in cmp.levels.values() {
             for (src, out) in [(&m.totals, &mut a), (&r.totals, &mut b)] {
                 out.clear();
                 out.extend((0..src.len()).map(|_| src[rng.random_range(0..src.len())]));
             }
-            for name in RESAMPLED {
-                let e = xs.entry(name).or_default();
-                e.0.push(stat(name, &a));
-                e.1.push(stat(name, &b));
+            for ((_, stat), (x, y)) in RESAMPLED.iter().zip(&mut values) {
+                x.push(stat(&a));
+                y.push(stat(&b));
             }
         }
-        for (name, (x, y)) in &xs {
+        for ((x, y), (rs, mads)) in values.iter().zip(&mut draws) {
             let fit = StatFit::new(x, y);
-            let d = draws.get_mut(name).expect("every resampled statistic has a slot");
-            d.0.extend(fit.r);
-            d.1.push(fit.mad);
+            rs.extend(fit.r);
+            mads.push(fit.mad);
         }
     }
-    for (name, (r, mad)) in draws {
+    for ((name, _), (r, mad)) in RESAMPLED.iter().zip(draws) {
         let iv = StatIntervals { r: crate::compare::interval(r), mad: crate::compare::interval(mad) };
         cmp.intervals.insert(name.to_string(), iv);
     }

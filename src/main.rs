@@ -914,10 +914,10 @@ fn compare_models_cmd(
 ) -> Result<(), String> {
     use vtools::fingerprint;
     let mut cmp = fingerprint::compare_prints(read_prints(model)?, read_prints(reference)?);
-    fingerprint::bootstrap(&mut cmp, bootstrap, seed);
     if cmp.levels.is_empty() {
         return Err(format!("no level is in both {} and {}", model.display(), reference.display()));
     }
+    fingerprint::bootstrap(&mut cmp, bootstrap, seed);
     if !cmp.model_only.is_empty() || !cmp.reference_only.is_empty() {
         eprintln!(
             "compare: levels left out (not in both files): model only {:?}, reference only {:?}",
