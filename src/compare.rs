@@ -31,6 +31,16 @@ pub const WINDOW_MS: f64 = 120_000.0;
 pub const UNSOLVED_TOTAL: i64 = 11;
 /// Model attempts are capped here, so an unsolved run counts 10 placements.
 pub const ATTEMPT_CAP: i64 = 10;
+/// Whether a model run with this `TotalAttempts` (1..=[`UNSOLVED_TOTAL`]) solved its level.
+pub(crate) fn solves(total: i64) -> bool {
+    (1..UNSOLVED_TOTAL).contains(&total)
+}
+
+/// The placements a model run with this `TotalAttempts` counts for mean attempts.
+pub(crate) fn counted_attempts(total: i64) -> f64 {
+    total.clamp(0, ATTEMPT_CAP) as f64
+}
+
 /// Cumulative solution curves run over placements 1..=CURVE_LEN.
 pub const CURVE_LEN: usize = 10;
 
@@ -260,8 +270,8 @@ impl ModelUnitsBuilder {
                     .into_iter()
                     .map(|(idx, total)| Unit {
                         id: idx.to_string(),
-                        solved_at: (total < UNSOLVED_TOTAL).then_some(total as usize),
-                        attempts: total.min(ATTEMPT_CAP) as f64,
+                        solved_at: solves(total).then_some(total as usize),
+                        attempts: counted_attempts(total),
                     })
                     .collect();
                 (trial, units)

@@ -27,7 +27,7 @@
 //! of repeats right after another tool at their spot (`repeat_after_spot_pooled`) and the
 //! mean over levels of `attempts`.
 
-use crate::compare::{pearson, rmse, BadTotalAttempts, ATTEMPT_CAP, CURVE_LEN, UNSOLVED_TOTAL};
+use crate::compare::{counted_attempts, pearson, rmse, solves, BadTotalAttempts, CURVE_LEN};
 use crate::data::ModelRow;
 use serde::Serialize;
 use std::collections::{BTreeMap, HashSet};
@@ -152,16 +152,6 @@ impl RunState {
             self.second = Some(p);
         }
     }
-}
-
-/// Whether a run with this `TotalAttempts` solved its level.
-fn solves(total: i64) -> bool {
-    (1..UNSOLVED_TOTAL).contains(&total)
-}
-
-/// The placements a run with this `TotalAttempts` counts for `attempts`.
-fn counted_attempts(total: i64) -> f64 {
-    total.clamp(0, ATTEMPT_CAP) as f64
 }
 
 /// A level's sums over its runs.
@@ -407,7 +397,7 @@ pub struct ModelComparison {
 }
 
 /// The statistics [`bootstrap`] resamples: those read off each run's `TotalAttempts`, each a
-/// level's value from its runs' totals (the definitions of [`LevelSums::add`]).
+/// level's value from its runs' totals, read as the fingerprint and `vtools compare --humans` read them.
 type TotalsStat = fn(&[i64]) -> f64;
 const RESAMPLED: [(&str, TotalsStat); 3] = [
     ("solve", |t| t.iter().filter(|&&v| solves(v)).count() as f64 / t.len().max(1) as f64),
