@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 use vtools::agent::eval::{self, EvalSpec, Shard};
 use vtools::agent::policy::{Policy, PolicyParam, StepRule};
 use vtools::agent::prior::{Prior, PriorUnder, PriorY, Proposer};
-use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryRule, Model, Origin, Reason};
+use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryFirst, MemoryRule, Model, Origin, Reason};
 use vtools::{catalog, PhysicsConfig, PlacementChecker};
 
 #[path = "common/agent_fixtures.rs"]
@@ -688,6 +688,46 @@ fn acting_on_the_best_takes_the_best_scored_candidate() {
             }
         }
     }
+}
+
+/// `memory_first: first_placement` acts, before any proposal, on the best initial sample
+/// when one clears the threshold (so Falling_A's first placement is a scored prior sample
+/// whenever one scored above 0.7), and proposes as before when none does; later placements
+/// are searched as without it.
+#[test]
+fn memory_first_acts_on_a_good_initial_sample_before_proposing() {
+    let cfg = AgentConfig { memory_first: MemoryFirst::FirstPlacement, max_attempts: 2, ..AgentConfig::default() };
+    let (mut from_memory, mut proposed) = (0, 0);
+    for level in ["Falling_A", "Chaining"] {
+        for seed in 0..4 {
+            let ev = events(level, Model::Ssup, &cfg, seed);
+            let mut initial: Vec<(String, f64, f64, f64)> = Vec::new();
+            let mut proposals_before_first = 0;
+            for e in &ev {
+                match e {
+                    AgentEvent::PriorSample { tool, x, y, reward, .. } => initial.push((tool.clone(), *x, *y, *reward)),
+                    AgentEvent::Proposal { .. } => proposals_before_first += 1,
+                    AgentEvent::Action { tool, x, y, origin, reason, .. } => {
+                        let best = initial.iter().map(|c| c.3).fold(f64::MIN, f64::max);
+                        if best > cfg.threshold {
+                            assert_eq!(proposals_before_first, 0, "{level} seed {seed}: proposed past a good sample");
+                            assert_eq!(*origin, Origin::Initial, "{level} seed {seed}");
+                            assert_eq!(*reason, Reason::Threshold);
+                            let chosen = initial.iter().find(|c| c.0 == *tool && c.1 == *x && c.2 == *y).unwrap();
+                            assert_eq!(chosen.3, best, "{level} seed {seed}: not the best initial sample");
+                            from_memory += 1;
+                        } else {
+                            assert!(proposals_before_first > 0, "{level} seed {seed}: acted with nothing above 0.7");
+                            proposed += 1;
+                        }
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    assert!(from_memory > 0 && proposed > 0, "{from_memory} runs from memory, {proposed} proposed: both must occur");
 }
 
 /// `edge` draws y at a half-normal distance from the object's top or bottom, and sliding

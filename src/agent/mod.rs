@@ -99,6 +99,9 @@ pub struct AgentConfig {
     /// On a proposal whose imagined reward exceeds `threshold`: act on that proposal
     /// (`proposal`) or on the best-valued action in memory (`best`).
     pub act_on: ActOn,
+    /// Whether a placement's search starts by looking in memory: act at once on the best
+    /// action there if its value clears the threshold (see [`MemoryFirst`]).
+    pub memory_first: MemoryFirst,
     /// After `max_proposals` proposals without one clearing the threshold (see [`Fallback`]).
     pub fallback: Fallback,
     /// What the memory of scored actions does with an action once tried in the world.
@@ -344,6 +347,7 @@ impl Default for AgentConfig {
             learning_rate_real: Some(500.0),
             policy_param: PolicyParam::Raw,
             act_on: ActOn::Best,
+            memory_first: MemoryFirst::Never,
             fallback: Fallback::Best,
             memory: MemoryRule::Average,
             real_weight: 8.0,
@@ -511,6 +515,24 @@ pub enum ActOn {
     /// Act on the best-valued action in memory (the proposal itself, or a better one scored
     /// earlier).
     Best,
+}
+
+/// When a model that imagines looks in its memory before proposing (see
+/// [`AgentConfig::memory_first`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MemoryFirst {
+    /// Never: every placement's search proposes, and the memory is consulted only once a
+    /// proposal clears the threshold or `max_proposals` pass.
+    #[default]
+    Never,
+    /// Before the first placement: an initial sample that clears the threshold is acted on
+    /// without further proposals, so the first placement comes from the scored prior samples
+    /// whenever one of them looks good enough.
+    FirstPlacement,
+    /// Before every placement: the model acts on a remembered action clearing the threshold
+    /// (an initial sample, a proposal or a counterfactual) before imagining anything new.
+    EveryPlacement,
 }
 
 /// What a model that imagines acts on once `max_proposals` proposals passed without one
@@ -921,6 +943,15 @@ impl Agent {
             return self.prior_sample(tool);
         }
         let imagines = self.model.imagines(&self.cfg);
+        if imagines
+            && self.since_action == 0
+            && self.model.remembers()
+            && self.looks_in_memory_first()
+            && self.best_value().is_some_and(|v| v > self.cfg.threshold)
+        {
+            let c = self.take_best();
+            return self.act(c, Reason::Threshold);
+        }
         if !imagines {
             // No imagination of proposals: the best remembered action while one clears the
             // threshold, else a fresh proposal.
@@ -932,6 +963,15 @@ impl Agent {
             return self.act(Candidate::new(tool, x, y, 0.0, 0.0, source.into()), Reason::Direct);
         }
         self.proposal()
+    }
+
+    /// Does this placement's search start in memory ([`MemoryFirst`])?
+    fn looks_in_memory_first(&self) -> bool {
+        match self.cfg.memory_first {
+            MemoryFirst::Never => false,
+            MemoryFirst::FirstPlacement => self.attempts.is_empty(),
+            MemoryFirst::EveryPlacement => true,
+        }
     }
 
     fn finish(&mut self) -> AgentEvent {
