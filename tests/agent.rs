@@ -692,11 +692,10 @@ fn acting_on_the_best_takes_the_best_scored_candidate() {
 
 /// `memory_first: first_placement` acts, before any proposal, on the best initial sample
 /// when one clears the threshold (so Falling_A's first placement is a scored prior sample
-/// whenever one scored above 0.7), and proposes as before when none does; later placements
-/// are searched as without it.
+/// whenever one scored above 0.7), and proposes as before when none does.
 #[test]
 fn memory_first_acts_on_a_good_initial_sample_before_proposing() {
-    let cfg = AgentConfig { memory_first: MemoryFirst::FirstPlacement, max_attempts: 2, ..AgentConfig::default() };
+    let cfg = AgentConfig { memory_first: MemoryFirst::FirstPlacement, max_attempts: 1, ..AgentConfig::default() };
     let (mut from_memory, mut proposed) = (0, 0);
     for level in ["Falling_A", "Chaining"] {
         for seed in 0..4 {

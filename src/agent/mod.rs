@@ -943,35 +943,31 @@ impl Agent {
             return self.prior_sample(tool);
         }
         let imagines = self.model.imagines(&self.cfg);
-        if imagines
-            && self.since_action == 0
+        // The best remembered action while one clears the threshold: always for a model that
+        // imagines no proposals, at the start of a search with `memory_first` for one that does.
+        if (!imagines || self.looks_in_memory_first())
             && self.model.remembers()
-            && self.looks_in_memory_first()
             && self.best_value().is_some_and(|v| v > self.cfg.threshold)
         {
             let c = self.take_best();
-            return self.act(c, Reason::Threshold);
+            return self.act(c, if imagines { Reason::Threshold } else { Reason::Best });
         }
         if !imagines {
-            // No imagination of proposals: the best remembered action while one clears the
-            // threshold, else a fresh proposal.
-            if self.model.remembers() && self.best_value().is_some_and(|v| v > self.cfg.threshold) {
-                let c = self.take_best();
-                return self.act(c, Reason::Best);
-            }
+            // No imagination of proposals and nothing good enough in memory: a fresh proposal.
             let (tool, x, y, source) = self.propose();
             return self.act(Candidate::new(tool, x, y, 0.0, 0.0, source.into()), Reason::Direct);
         }
         self.proposal()
     }
 
-    /// Does this placement's search start in memory ([`MemoryFirst`])?
+    /// Does this search, not yet past its first proposal, start in memory ([`MemoryFirst`])?
     fn looks_in_memory_first(&self) -> bool {
-        match self.cfg.memory_first {
-            MemoryFirst::Never => false,
-            MemoryFirst::FirstPlacement => self.attempts.is_empty(),
-            MemoryFirst::EveryPlacement => true,
-        }
+        self.since_action == 0
+            && match self.cfg.memory_first {
+                MemoryFirst::Never => false,
+                MemoryFirst::FirstPlacement => self.attempts.is_empty(),
+                MemoryFirst::EveryPlacement => true,
+            }
     }
 
     fn finish(&mut self) -> AgentEvent {
