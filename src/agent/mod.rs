@@ -344,7 +344,7 @@ impl Default for AgentConfig {
             threshold: 0.7,
             epsilon: 0.2,
             learning_rate: 0.1,
-            learning_rate_real: Some(500.0),
+            learning_rate_real: Some(1000.0),
             policy_param: PolicyParam::Raw,
             act_on: ActOn::Best,
             memory_first: MemoryFirst::Never,
