@@ -57,19 +57,22 @@ test('a broken level file: its error is shown once, nothing fails after it, the 
   }
 });
 
-/** Painted pixels of the overlay: [any alpha, opaque white (the labels' and rings' halo)]. */
+/** The overlay's pixels: how many are painted (any alpha), how many opaque white (the labels'
+ *  and rings' halo), and a hash of them all (a layer drawn over another's fill changes colours,
+ *  not the painted count). */
 async function overlayPixels(page) {
   // Two frames: the overlay redraws on the next animation frame after a change.
   await page.evaluate(() => new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r))));
   return page.evaluate(() => {
     const c = document.getElementById('model-overlay');
     const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-    let painted = 0, white = 0;
+    let painted = 0, white = 0, hash = 2166136261;
     for (let i = 0; i < d.length; i += 4) {
       if (d[i + 3] > 0) painted += 1;
       if (d[i + 3] > 200 && d[i] > 245 && d[i + 1] > 245 && d[i + 2] > 245) white += 1;
+      hash = Math.imul(hash ^ (d[i] | (d[i + 1] << 8) | (d[i + 2] << 16) | (d[i + 3] << 24)), 16777619) >>> 0;
     }
-    return { painted, white };
+    return { painted, white, hash };
   });
 }
 
@@ -122,13 +125,23 @@ test('the overlay layers toggle from the panel and the URL; labels are large, ha
     for (const layer of LAYERS) {
       await page.uncheck(`#watch-layers input[data-layer="${layer}"]`);
       const off = await overlayPixels(page);
-      assert.ok(off.painted < all.painted, `${layer} off: ${off.painted} painted pixels, ${all.painted} with it`);
+      assert.notEqual(off.hash, all.hash, `${layer} off: the picture changes`);
       assert.deepEqual((await page.evaluate(() => window.vtools.watch.overlay())).layers, LAYERS.filter((l) => l !== layer));
       assert.equal(new URL(page.url()).searchParams.get('layers'), LAYERS.filter((l) => l !== layer).join(','));
       await page.check(`#watch-layers input[data-layer="${layer}"]`);
       assert.deepEqual(await overlayPixels(page), all, `${layer} back on: the same picture`);
     }
     assert.equal(new URL(page.url()).searchParams.get('layers'), null, 'all on: no parameter');
+    // Each layer alone paints something.
+    for (const layer of LAYERS) await page.uncheck(`#watch-layers input[data-layer="${layer}"]`);
+    assert.equal((await overlayPixels(page)).painted, 0, 'all layers off: nothing painted');
+    for (const layer of LAYERS) {
+      await page.check(`#watch-layers input[data-layer="${layer}"]`);
+      assert.ok((await overlayPixels(page)).painted > 0, `${layer} alone paints pixels`);
+      await page.uncheck(`#watch-layers input[data-layer="${layer}"]`);
+    }
+    for (const layer of LAYERS) await page.check(`#watch-layers input[data-layer="${layer}"]`);
+    assert.deepEqual(await overlayPixels(page), all, 'all back on: the same picture');
     // Without labels and rings no halo is left: the white pixels are the labels' and rings'.
     await page.uncheck('#watch-layers input[data-layer="rewards"]');
     await page.uncheck('#watch-layers input[data-layer="attempts"]');
