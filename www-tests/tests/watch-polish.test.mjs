@@ -11,6 +11,8 @@ import { launch, open, waitReady, artifact, WEB } from './helpers.mjs';
 import { openWatch, configure } from './watch-helpers.mjs';
 
 const LAYERS = ['policy', 'samples', 'paths', 'attempts', 'rewards'];
+/** The panel's checkbox of one overlay layer. */
+const layerBox = (layer) => `#watch-layers input[data-layer="${layer}"]`;
 
 test('a broken level file: its error is shown once, nothing fails after it, the chooser names it', async () => {
   const env = await launch({ viewport: { width: 1280, height: 860 } });
@@ -123,34 +125,35 @@ test('the overlay layers toggle from the panel and the URL; labels are large, ha
     const all = await overlayPixels(page);
     assert.ok(all.painted > 0 && all.white > 0, 'painted, with white halos');
     for (const layer of LAYERS) {
-      await page.uncheck(`#watch-layers input[data-layer="${layer}"]`);
+      await page.uncheck(layerBox(layer));
       const off = await overlayPixels(page);
       assert.notEqual(off.hash, all.hash, `${layer} off: the picture changes`);
+      assert.ok(off.painted <= all.painted, `${layer} off: ${off.painted} painted pixels, ${all.painted} with it`);
       assert.deepEqual((await page.evaluate(() => window.vtools.watch.overlay())).layers, LAYERS.filter((l) => l !== layer));
       assert.equal(new URL(page.url()).searchParams.get('layers'), LAYERS.filter((l) => l !== layer).join(','));
-      await page.check(`#watch-layers input[data-layer="${layer}"]`);
+      await page.check(layerBox(layer));
       assert.deepEqual(await overlayPixels(page), all, `${layer} back on: the same picture`);
     }
     assert.equal(new URL(page.url()).searchParams.get('layers'), null, 'all on: no parameter');
     // Each layer alone paints something.
-    for (const layer of LAYERS) await page.uncheck(`#watch-layers input[data-layer="${layer}"]`);
+    for (const layer of LAYERS) await page.uncheck(layerBox(layer));
     assert.equal((await overlayPixels(page)).painted, 0, 'all layers off: nothing painted');
     for (const layer of LAYERS) {
-      await page.check(`#watch-layers input[data-layer="${layer}"]`);
+      await page.check(layerBox(layer));
       assert.ok((await overlayPixels(page)).painted > 0, `${layer} alone paints pixels`);
-      await page.uncheck(`#watch-layers input[data-layer="${layer}"]`);
+      await page.uncheck(layerBox(layer));
     }
-    for (const layer of LAYERS) await page.check(`#watch-layers input[data-layer="${layer}"]`);
+    for (const layer of LAYERS) await page.check(layerBox(layer));
     assert.deepEqual(await overlayPixels(page), all, 'all back on: the same picture');
     // Without labels and rings no halo is left: the white pixels are the labels' and rings'.
-    await page.uncheck('#watch-layers input[data-layer="rewards"]');
-    await page.uncheck('#watch-layers input[data-layer="attempts"]');
+    await page.uncheck(layerBox('rewards'));
+    await page.uncheck(layerBox('attempts'));
     assert.equal((await overlayPixels(page)).white, 0);
     assert.equal((await page.evaluate(() => window.vtools.watch.overlay())).labels.length, 0);
     // Layers keep working while the model runs; the run itself does not depend on them.
     await page.click('#watch-start');
     await page.waitForFunction(() => window.vtools.watch.state() === 'done', null, { timeout: 120000, polling: 100 });
-    await page.check('#watch-layers input[data-layer="attempts"]');
+    await page.check(layerBox('attempts'));
     await overlayPixels(page);
     const done = await page.evaluate(() => window.vtools.watch.overlay());
     const attempts = await page.evaluate(() => window.vtools.watch.attempts());
@@ -245,7 +248,7 @@ test('the watch page fits phones, tablets and laptops; the legend is reachable',
       assert.ok(legend.top >= 0 && legend.bottom <= Math.min(legend.H, legend.footerTop), `${tag}: legend at ${legend.top}..${legend.bottom} is in view`);
       assert.ok(legend.seen, `${tag}: nothing covers the legend`);
       // Its last toggle can be clicked where it is.
-      await page.locator('#watch-layers input[data-layer="rewards"]').click({ trial: true, timeout: 2000 });
+      await page.locator(layerBox('rewards')).click({ trial: true, timeout: 2000 });
       await artifact(`layout/watch-${tag}.png`, await page.screenshot());
     }
     assert.deepEqual(env.errors, []);
