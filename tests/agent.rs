@@ -4,9 +4,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vtools::agent::eval::{self, EvalSpec, Shard};
-use vtools::agent::policy::{Policy, PolicyParam, StepRule};
+use vtools::agent::policy::{Policy, PolicyOptimizer, PolicyParam, StepRule, PER_TOOL};
 use vtools::agent::prior::{Prior, PriorUnder, PriorY, Proposer};
-use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryFirst, MemoryRule, Model, Origin, Reason};
+use vtools::agent::{ActOn, Agent, AgentConfig, AgentEvent, MemoryFirst, MemoryRule, Model, Origin, Reason, Source};
 use vtools::{catalog, PhysicsConfig, PlacementChecker};
 
 #[path = "common/agent_fixtures.rs"]
@@ -99,7 +99,7 @@ fn assert_gradient_matches_finite_differences(p: &Policy) {
 fn assert_step_is_the_gradient(p: &mut Policy, lr: f64) {
     let g = p.grad_log_prob(1, 240.0, 210.0);
     let before = p.theta.clone();
-    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr, max_step: 0.5, natural: false });
+    p.update(1, 240.0, 210.0, 0.8, &StepRule { lr, max_step: 0.5, natural: false, logit_scale: 1.0 });
     for i in 0..before.len() {
         assert!((p.theta[i] - (before[i] + lr * 0.8 * g[i])).abs() < 1e-12, "param {i}");
     }
@@ -116,7 +116,7 @@ fn policy_gradient_matches_finite_differences() {
     assert_step_is_the_gradient(&mut p, 0.01);
     // A rewarded action raises its own probability.
     let lp = p.log_prob(1, 240.0, 210.0);
-    p.update(1, 240.0, 210.0, 1.0, &StepRule { lr: 0.2, max_step: 0.5, natural: true });
+    p.update(1, 240.0, 210.0, 1.0, &StepRule { lr: 0.2, max_step: 0.5, natural: true, logit_scale: 1.0 });
     assert!(p.log_prob(1, 240.0, 210.0) > lp);
 }
 
@@ -134,6 +134,89 @@ fn raw_policy_gradient_matches_finite_differences_and_moves_means_slowly() {
     assert_step_is_the_gradient(&mut p, 0.1);
     assert!((p.mean(1)[0] - 250.0).abs() < 0.01, "mean moved {} px", p.mean(1)[0] - 250.0);
     assert!(p.weights()[1] > 0.0 && (p.theta[5] - before[5]).abs() > 0.05, "the tool's logit learns");
+}
+
+/// Adam's first step moves every parameter with a gradient by the learning rate, towards the
+/// action for a reward and away for a penalty, whatever the reward's size (the logits by
+/// `logit_scale` times it), up to eps; a zero reward on fresh moments moves nothing.
+#[test]
+fn adam_steps_by_the_learning_rate_whatever_the_reward() {
+    let fresh = || {
+        let mut p = Policy::with_param(PolicyParam::Raw, 3, [300.0, 300.0], 50.0, (5.0, 300.0), (600.0, 600.0));
+        p.set_optimizer(PolicyOptimizer::Adam);
+        p
+    };
+    let rule = StepRule { lr: 10.0, max_step: 0.5, natural: false, logit_scale: 0.1 };
+    let mut small = fresh();
+    let mut large = fresh();
+    small.update(1, 240.0, 410.0, 0.05, &rule);
+    large.update(1, 240.0, 410.0, 1.0, &rule);
+    for (a, b) in small.theta.iter().zip(&large.theta) {
+        assert!((a - b).abs() < 1e-3, "{a} against {b}");
+    }
+    let m = small.mean(1);
+    assert!((m[0] - 290.0).abs() < 1e-3 && (m[1] - 310.0).abs() < 1e-3, "mean {m:?}");
+    // The far-off action widens the Gaussian by the same step; the other tools' Gaussians stay.
+    assert!((small.sd(1)[0] - 60.0).abs() < 1e-3, "sd {:?}", small.sd(1));
+    assert_eq!(small.mean(0), [300.0, 300.0]);
+    assert!((small.theta[PER_TOOL] - 1.0).abs() < 1e-3, "logit {}", small.theta[PER_TOOL]);
+    let mut away = fresh();
+    away.update(1, 240.0, 410.0, -2.0, &rule);
+    assert!((away.mean(1)[0] - 310.0).abs() < 1e-3);
+    let mut zero = fresh();
+    zero.update(1, 240.0, 410.0, 0.0, &rule);
+    assert_eq!(zero.theta, fresh().theta);
+    // Adam needs the raw parameterisation.
+    let bad = AgentConfig {
+        policy_optimizer: PolicyOptimizer::Adam,
+        policy_param: PolicyParam::Scaled,
+        ..AgentConfig::default()
+    };
+    assert!(bad.validate().unwrap_err().to_string().contains("policy_optimizer"));
+}
+
+/// With `policy_tries`, a policy proposal whose draws all overlap the scene is spent: it
+/// counts towards T with nothing imagined, and after T of them the model acts on the best
+/// initial sample. Without it, the same policy's proposals fall back to the prior.
+#[test]
+fn spent_policy_proposals_count_towards_t() {
+    let level = catalog::load("Falling_B").unwrap();
+    let checker = PlacementChecker::new(&level);
+    // A policy stuck inside the grey region under the container: every draw is refused.
+    let stuck = AgentConfig {
+        policy_mean: [300.0, 100.0],
+        policy_sd: 5.0,
+        epsilon: 0.0,
+        threshold: 2.0,
+        n_sims: 1,
+        n_init_per_tool: 1,
+        max_attempts: 1,
+        ..AgentConfig::default()
+    };
+    let spent = AgentConfig { policy_tries: Some(1), ..stuck.clone() };
+    let ev = events("Falling_B", Model::Ssup, &spent, 3);
+    let sims_init = match &ev[2] {
+        AgentEvent::PriorSample { sims, .. } => *sims,
+        e => panic!("expected the third initial sample, got {e:?}"),
+    };
+    let proposals: Vec<_> = ev.iter().filter(|e| matches!(e, AgentEvent::Proposal { .. })).collect();
+    assert_eq!(proposals.len(), spent.max_proposals);
+    for p in &proposals {
+        let AgentEvent::Proposal { tool, x, y, reward, source, sims, .. } = p else { unreachable!() };
+        assert_eq!((*reward, *source, *sims), (0.0, Source::Policy, sims_init));
+        assert!(checker.check(tool, *x, *y).is_err(), "{tool} at ({x}, {y}) should be refused");
+    }
+    let act = ev.iter().find_map(|e| match e {
+        AgentEvent::Action { origin, sims, .. } => Some((*origin, *sims)),
+        _ => None,
+    });
+    assert_eq!(act, Some((Origin::Initial, sims_init)));
+    // Without `policy_tries` the proposals come from the prior and are imagined.
+    let ev = events("Falling_B", Model::Ssup, &stuck, 3);
+    assert!(ev
+        .iter()
+        .any(|e| matches!(e, AgentEvent::Proposal { source: Source::Prior, sims, .. } if *sims > sims_init)));
+    assert!(AgentConfig::from_json(r#"{"policy_tries": 0}"#).is_err());
 }
 
 #[test]

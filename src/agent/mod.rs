@@ -35,7 +35,7 @@ use crate::simulate::Action;
 use crate::world::PhysicsConfig;
 use models::Sampler;
 use policy::{Policy, StepRule};
-pub use policy::{PolicyParam, PolicyState, ToolGaussian};
+pub use policy::{PolicyOptimizer, PolicyParam, PolicyState, ToolGaussian};
 use prior::{Prior, PriorY, Proposer};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -96,6 +96,15 @@ pub struct AgentConfig {
     pub learning_rate_real: Option<f64>,
     /// How the policy's Gaussians are parameterised (see [`PolicyParam`]).
     pub policy_param: PolicyParam,
+    /// With `policy_param: "raw"`: plain gradient steps (`sgd`) or Adam's (`adam`, each
+    /// parameter moving about the learning rate per update; see [`PolicyOptimizer`]).
+    pub policy_optimizer: PolicyOptimizer,
+    /// The tool weights' (logits') learning rate as a multiple of the Gaussians' (1: the same).
+    pub logit_lr_scale: f64,
+    /// With a value, a policy proposal draws at most this many points; when none of them is a
+    /// valid placement the proposal is spent (it counts towards T, with nothing imagined,
+    /// remembered or learnt). None: up to `max_resample` draws, then one from the prior.
+    pub policy_tries: Option<usize>,
     /// On a proposal whose imagined reward exceeds `threshold`: act on that proposal
     /// (`proposal`) or on the best-valued action in memory (`best`).
     pub act_on: ActOn,
@@ -346,6 +355,9 @@ impl Default for AgentConfig {
             learning_rate: 0.1,
             learning_rate_real: Some(1000.0),
             policy_param: PolicyParam::Raw,
+            policy_optimizer: PolicyOptimizer::Sgd,
+            logit_lr_scale: 1.0,
+            policy_tries: None,
             act_on: ActOn::Best,
             memory_first: MemoryFirst::Never,
             fallback: Fallback::Best,
@@ -425,6 +437,12 @@ impl AgentConfig {
         if self.n_sims_init == Some(0) {
             return bad("n_sims_init must be at least 1");
         }
+        if self.policy_optimizer == PolicyOptimizer::Adam && self.policy_param != PolicyParam::Raw {
+            return bad("policy_optimizer \"adam\" needs policy_param \"raw\"");
+        }
+        if self.policy_tries == Some(0) {
+            return bad("policy_tries must be at least 1");
+        }
         if self.max_attempts == 0 || self.max_proposals == 0 || self.max_resample == 0 {
             return bad("max_attempts, max_proposals and max_resample must be at least 1");
         }
@@ -456,8 +474,9 @@ impl AgentConfig {
             return bad("learning_rate_real must be finite and >= 0");
         }
         // Each number finite and on its side of zero; the message names the field.
-        let checks: [(&str, f64, f64); 21] = [
+        let checks: [(&str, f64, f64); 22] = [
             ("prior_under_reach", self.prior_under_reach, 0.0),
+            ("logit_lr_scale", self.logit_lr_scale, 0.0),
             ("threshold", self.threshold, f64::NEG_INFINITY),
             ("learning_rate", self.learning_rate, 0.0),
             ("max_step", self.max_step, f64::NEG_INFINITY),
@@ -613,6 +632,16 @@ pub enum Reason {
 /// position (px) at placement and after every 0.1 s tick until the imagined run ended (goal
 /// reached, everything at rest, or the horizon). Empty unless `record_paths`.
 pub type Paths = Vec<Vec<[f64; 2]>>;
+
+/// A proposal before it is imagined; `valid: false`: the policy's draws all overlapped the
+/// scene (`policy_tries`), and the proposal is spent.
+struct Proposed {
+    tool: usize,
+    x: f64,
+    y: f64,
+    source: Source,
+    valid: bool,
+}
 
 /// What one [`Agent::step`] did. `sims` is the number of internal simulations so far.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -813,7 +842,7 @@ impl Agent {
                 return Err(AgentError::NoValidPlacement { level: level.id.clone(), tool: t.name.clone(), tries });
             }
         }
-        let policy = Policy::with_param(
+        let mut policy = Policy::with_param(
             cfg.policy_param,
             level.tools.len(),
             cfg.policy_mean,
@@ -821,6 +850,7 @@ impl Agent {
             (cfg.policy_sd_min, cfg.policy_sd_max),
             (level.dims.x, level.dims.y),
         );
+        policy.set_optimizer(cfg.policy_optimizer);
         let imagined = cfg.imagination.apply(&physics);
         let scene_params = SceneNoiseParams {
             sd_static: cfg.sd_position_static,
@@ -954,7 +984,7 @@ impl Agent {
         }
         if !imagines {
             // No imagination of proposals and nothing good enough in memory: a fresh proposal.
-            let (tool, x, y, source) = self.propose();
+            let (tool, x, y, source) = self.valid_proposal();
             return self.act(Candidate::new(tool, x, y, 0.0, 0.0, source.into()), Reason::Direct);
         }
         self.proposal()
@@ -1000,7 +1030,7 @@ impl Agent {
 
     /// A proposal: from the policy, or (probability epsilon, or before the policy has learnt
     /// anything, or for models without a policy) from the sampler with a uniform tool.
-    fn propose(&mut self) -> (usize, f64, f64, Source) {
+    fn propose(&mut self) -> Proposed {
         let sampler_source = match self.model.sampler() {
             Sampler::Prior => Source::Prior,
             Sampler::Uniform => Source::Uniform,
@@ -1011,16 +1041,36 @@ impl Agent {
         };
         let use_policy = self.model.updates() && learnt && self.rng.random::<f64>() >= self.cfg.epsilon;
         if use_policy {
-            for _ in 0..self.cfg.max_resample {
+            let mut last = None;
+            for _ in 0..self.cfg.policy_tries.unwrap_or(self.cfg.max_resample) {
                 let (k, x, y) = self.policy.sample(&mut self.rng);
                 if self.checker.check(&self.level.tools[k].name, x, y).is_ok() {
-                    return (k, x, y, Source::Policy);
+                    return Proposed { tool: k, x, y, source: Source::Policy, valid: true };
                 }
+                last = Some((k, x, y));
+            }
+            if let (Some(_), Some((k, x, y))) = (self.cfg.policy_tries, last) {
+                return Proposed { tool: k, x, y, source: Source::Policy, valid: false };
             }
         }
         let k = prior::index(&mut self.rng, self.level.tools.len());
         let (x, y) = self.sample_tool(k);
-        (k, x, y, sampler_source)
+        Proposed { tool: k, x, y, source: sampler_source, valid: true }
+    }
+
+    /// A proposal that can be placed: a spent policy proposal is replaced by a draw of the
+    /// sampler for its tool.
+    fn valid_proposal(&mut self) -> (usize, f64, f64, Source) {
+        let p = self.propose();
+        if p.valid {
+            return (p.tool, p.x, p.y, p.source);
+        }
+        let source = match self.model.sampler() {
+            Sampler::Prior => Source::Prior,
+            Sampler::Uniform => Source::Uniform,
+        };
+        let (x, y) = self.sample_tool(p.tool);
+        (p.tool, x, y, source)
     }
 
     /// Mean reward of `n_sims` noisy simulations of tool `k` at (x, y), and their paths
@@ -1102,7 +1152,12 @@ impl Agent {
             } else {
                 self.cfg.learning_rate
             };
-            let rule = StepRule { lr, max_step: self.cfg.max_step, natural: self.cfg.natural_gradient };
+            let rule = StepRule {
+                lr,
+                max_step: self.cfg.max_step,
+                natural: self.cfg.natural_gradient,
+                logit_scale: self.cfg.logit_lr_scale,
+            };
             self.policy.update(k, x, y, r, &rule);
         }
     }
@@ -1148,7 +1203,24 @@ impl Agent {
     }
 
     fn proposal(&mut self) -> AgentEvent {
-        let (k, x, y, source) = self.propose();
+        let Proposed { tool: k, x, y, source, valid } = self.propose();
+        if !valid {
+            // A spent proposal: the policy found no valid point (`policy_tries`).
+            self.since_action += 1;
+            if self.since_action >= self.max_proposals() {
+                let act = self.take_best();
+                self.work.push_back(Work::Act(act, Reason::Best));
+            }
+            return AgentEvent::Proposal {
+                tool: self.tool_name(k),
+                x,
+                y,
+                reward: 0.0,
+                source,
+                sims: self.sims,
+                paths: Vec::new(),
+            };
+        }
         let (reward, paths) = self.score(k, x, y);
         let c = Candidate::new(k, x, y, reward, self.cfg.n_sims as f64, source.into());
         if reward > self.cfg.threshold {
@@ -1217,7 +1289,7 @@ impl Agent {
             Some(i) if self.cfg.memory == MemoryRule::Forget => self.candidates.remove(i),
             Some(i) => self.candidates[i].clone(),
             None => {
-                let (k, x, y, source) = self.propose();
+                let (k, x, y, source) = self.valid_proposal();
                 Candidate::new(k, x, y, 0.0, 0.0, source.into())
             }
         }

@@ -36,6 +36,32 @@ pub enum PolicyParam {
     Raw,
 }
 
+/// Which optimiser takes the REINFORCE steps of a `raw` policy.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyOptimizer {
+    /// Plain gradient steps, lr r grad: the step scales with the reward and 1/sd^2.
+    #[default]
+    Sgd,
+    /// Adam (Kingma & Ba 2015; beta 0.9 / 0.999, eps 1e-8, as autodiff libraries default):
+    /// each parameter moves by about lr per step in the direction its recent gradients agree
+    /// on, whatever the reward's size, so a Gaussian travels towards samples that imagine
+    /// even a little progress. Every update steps, a zero reward included (the moments decay).
+    Adam,
+}
+
+/// Adam's running moments over `theta`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdamState {
+    pub m: Vec<f64>,
+    pub v: Vec<f64>,
+    pub t: i32,
+}
+
+const ADAM_BETA1: f64 = 0.9;
+const ADAM_BETA2: f64 = 0.999;
+const ADAM_EPS: f64 = 1e-8;
+
 /// How a REINFORCE step is taken (see [`Policy::update`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepRule {
@@ -45,6 +71,8 @@ pub struct StepRule {
     pub max_step: f64,
     /// Precondition the Gaussian part by the inverse Fisher information.
     pub natural: bool,
+    /// The tool logits' learning rate, as a multiple of `lr` (1: the same).
+    pub logit_scale: f64,
 }
 
 /// One tool's component of the policy, as plain data (positions in px).
@@ -76,6 +104,9 @@ pub struct Policy {
     pub height: f64,
     #[serde(default)]
     pub param: PolicyParam,
+    /// With a value, `raw` steps are Adam's (see [`PolicyOptimizer`]).
+    #[serde(default)]
+    pub adam: Option<AdamState>,
 }
 
 impl Policy {
@@ -104,7 +135,17 @@ impl Policy {
                 PolicyParam::Raw => theta.extend_from_slice(&[0.0, mean[0], mean[1], sd, sd]),
             }
         }
-        Policy { theta, scale, sd_min: bounds.0, sd_max: bounds.1, width: scene.0, height: scene.1, param }
+        Policy { theta, scale, sd_min: bounds.0, sd_max: bounds.1, width: scene.0, height: scene.1, param, adam: None }
+    }
+
+    /// Takes `raw` steps with `optimizer` from now on (Adam starts with zero moments).
+    pub fn set_optimizer(&mut self, optimizer: PolicyOptimizer) {
+        self.adam = match optimizer {
+            PolicyOptimizer::Sgd => None,
+            PolicyOptimizer::Adam => {
+                Some(AdamState { m: vec![0.0; self.theta.len()], v: vec![0.0; self.theta.len()], t: 0 })
+            }
+        };
     }
 
     /// The sd (in `scale` units) that parameter `s` of `theta` stands for.
@@ -238,12 +279,31 @@ impl Policy {
     /// Kakade 2001), which makes the step independent of the current sd: a reward of 1 with
     /// lr 0.5 moves the mean half-way to the action.
     pub fn update(&mut self, tool: usize, x: f64, y: f64, r: f64, rule: &StepRule) {
-        let StepRule { lr, max_step, natural } = *rule;
-        if r == 0.0 || lr == 0.0 {
+        let StepRule { lr, max_step, natural, logit_scale } = *rule;
+        let lr_of = |i: usize| if i.is_multiple_of(PER_TOOL) { lr * logit_scale } else { lr };
+        if lr == 0.0 {
+            return;
+        }
+        if self.param == PolicyParam::Raw && self.adam.is_some() {
+            let g = self.grad_log_prob(tool, x, y);
+            if let Some(adam) = self.adam.as_mut() {
+                adam.t += 1;
+                let c1 = 1.0 - libm::pow(ADAM_BETA1, f64::from(adam.t));
+                let c2 = 1.0 - libm::pow(ADAM_BETA2, f64::from(adam.t));
+                for (i, gi) in g.into_iter().map(|gi| r * gi).enumerate() {
+                    adam.m[i] = ADAM_BETA1 * adam.m[i] + (1.0 - ADAM_BETA1) * gi;
+                    adam.v[i] = ADAM_BETA2 * adam.v[i] + (1.0 - ADAM_BETA2) * gi * gi;
+                    self.theta[i] += lr_of(i) * (adam.m[i] / c1) / (libm::sqrt(adam.v[i] / c2) + ADAM_EPS);
+                }
+                self.clamp();
+                return;
+            }
+        }
+        if r == 0.0 {
             return;
         }
         let g = self.grad_log_prob(tool, x, y);
-        let mut step: Vec<f64> = g.iter().map(|gi| lr * r * gi).collect();
+        let mut step: Vec<f64> = g.iter().enumerate().map(|(i, gi)| lr_of(i) * r * gi).collect();
         let base = tool * PER_TOOL;
         if self.param == PolicyParam::Raw {
             for (t, s) in self.theta.iter_mut().zip(step) {
