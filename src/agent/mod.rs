@@ -103,7 +103,8 @@ pub struct AgentConfig {
     pub logit_lr_scale: f64,
     /// With a value, a policy proposal draws at most this many points; when none of them is a
     /// valid placement the proposal is spent (it counts towards T, with nothing imagined,
-    /// remembered or learnt). None: up to `max_resample` draws, then one from the prior.
+    /// remembered or learnt; when it is the T-th, the model acts on the best action in
+    /// memory). None: up to `max_resample` draws, then one from the prior.
     pub policy_tries: Option<usize>,
     /// On a proposal whose imagined reward exceeds `threshold`: act on that proposal
     /// (`proposal`) or on the best-valued action in memory (`best`).
@@ -1031,10 +1032,7 @@ impl Agent {
     /// A proposal: from the policy, or (probability epsilon, or before the policy has learnt
     /// anything, or for models without a policy) from the sampler with a uniform tool.
     fn propose(&mut self) -> Proposed {
-        let sampler_source = match self.model.sampler() {
-            Sampler::Prior => Source::Prior,
-            Sampler::Uniform => Source::Uniform,
-        };
+        let sampler_source = self.sampler_source();
         let learnt = match self.cfg.prior_until_reward {
             Some(v) if self.model.simulates() => self.best_reward > v,
             _ => self.best_reward > 0.0 || self.model.simulates(),
@@ -1065,12 +1063,16 @@ impl Agent {
         if p.valid {
             return (p.tool, p.x, p.y, p.source);
         }
-        let source = match self.model.sampler() {
+        let (x, y) = self.sample_tool(p.tool);
+        (p.tool, x, y, self.sampler_source())
+    }
+
+    /// What this model's sampler (prior or uniform) proposals are called.
+    fn sampler_source(&self) -> Source {
+        match self.model.sampler() {
             Sampler::Prior => Source::Prior,
             Sampler::Uniform => Source::Uniform,
-        };
-        let (x, y) = self.sample_tool(p.tool);
-        (p.tool, x, y, source)
+        }
     }
 
     /// Mean reward of `n_sims` noisy simulations of tool `k` at (x, y), and their paths
