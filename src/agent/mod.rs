@@ -1208,11 +1208,7 @@ impl Agent {
         let Proposed { tool: k, x, y, source, valid } = self.propose();
         if !valid {
             // A spent proposal: the policy found no valid point (`policy_tries`).
-            self.since_action += 1;
-            if self.since_action >= self.max_proposals() {
-                let act = self.take_best();
-                self.work.push_back(Work::Act(act, Reason::Best));
-            }
+            self.count_unacted_proposal(None);
             return AgentEvent::Proposal {
                 tool: self.tool_name(k),
                 x,
@@ -1239,16 +1235,22 @@ impl Agent {
             self.learn(k, x, y, reward, false);
             let last = c.clone();
             self.remember(c);
-            self.since_action += 1;
-            if self.since_action >= self.max_proposals() {
-                let act = match self.cfg.fallback {
-                    Fallback::Best => self.take_best(),
-                    Fallback::Last => self.take(last),
-                };
-                self.work.push_back(Work::Act(act, Reason::Best));
-            }
+            self.count_unacted_proposal(Some(last));
         }
         AgentEvent::Proposal { tool: self.tool_name(k), x, y, reward, source, sims: self.sims, paths }
+    }
+
+    /// Counts a proposal that was not acted on; after T of them the model acts as `fallback`
+    /// says (`last`: the proposal just imagined; a spent one leaves the best in memory).
+    fn count_unacted_proposal(&mut self, last: Option<Candidate>) {
+        self.since_action += 1;
+        if self.since_action >= self.max_proposals() {
+            let act = match (self.cfg.fallback, last) {
+                (Fallback::Last, Some(c)) => self.take(c),
+                _ => self.take_best(),
+            };
+            self.work.push_back(Work::Act(act, Reason::Best));
+        }
     }
 
     /// Adds a scored action to the memory; an action already there (the same tool at the
