@@ -95,11 +95,14 @@ pub struct Options {
     /// Number of resamples; 0 skips the intervals.
     pub bootstrap: usize,
     pub seed: u64,
+    /// Targets for the accuracy r and the attempts r: with one, the comparison reports how many
+    /// of the runs-alone resamples reach it ([`Fit::r_runs_reach`]).
+    pub reach: [Option<f64>; 2],
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { bootstrap: 1000, seed: 0 }
+        Options { bootstrap: 1000, seed: 0, reach: [None, None] }
     }
 }
 
@@ -333,6 +336,9 @@ pub struct Fit {
     /// recorded: how far another file of the same number of runs of the same model could land
     /// from this r, which is what a target on this r (against these people) has to allow for.
     pub r_ci_runs: Option<[f64; 2]>,
+    /// With a target in [`Options::reach`]: the share of those runs-alone resamples whose r is at
+    /// least the target, i.e. how often another file of as many runs of this model would meet it.
+    pub r_runs_reach: Option<f64>,
     /// Means over levels.
     pub human_mean: f64,
     pub model_mean: f64,
@@ -511,6 +517,10 @@ pub fn compare_units(
         runs_only[0].extend(pearson(&ha, &bma));
         runs_only[1].extend(pearson(&ht, &bmt));
     }
+    let [acc_reach, att_reach] = [0, 1].map(|i| {
+        let (target, rs) = (opts.reach[i]?, &runs_only[i]);
+        (!rs.is_empty()).then(|| rs.iter().filter(|&&r| r >= target).count() as f64 / rs.len() as f64)
+    });
     let [acc_r_runs, att_r_runs] = runs_only.map(interval);
 
     Ok(Comparison {
@@ -520,6 +530,7 @@ pub fn compare_units(
             r_ci: acc_r,
             rmse_ci: acc_e,
             r_ci_runs: acc_r_runs,
+            r_runs_reach: acc_reach,
             human_mean: mean(&ha),
             model_mean: mean(&ma),
         },
@@ -529,6 +540,7 @@ pub fn compare_units(
             r_ci: att_r,
             rmse_ci: att_e,
             r_ci_runs: att_r_runs,
+            r_runs_reach: att_reach,
             human_mean: point.human_att,
             model_mean: point.model_att,
         },

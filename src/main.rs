@@ -158,6 +158,13 @@ enum Command {
         /// for a second interval of each r), both files' runs for --reference.
         #[arg(long, default_value_t = 1000)]
         bootstrap: usize,
+        /// With --humans: a target for the accuracy r; also print the share of the runs-alone
+        /// resamples whose r reaches it (how often another file of as many runs would).
+        #[arg(long, value_name = "R", value_parser = parse_target_r)]
+        reach_accuracy: Option<f64>,
+        /// With --humans: the same for the attempts r.
+        #[arg(long, value_name = "R", value_parser = parse_target_r)]
+        reach_attempts: Option<f64>,
         /// Leave out unreadable rows of the --humans file too (each reported on stderr, with a
         /// count); unreadable rows of model files are always left out and reported.
         #[arg(long)]
@@ -542,13 +549,32 @@ fn run(cli: &Cli) -> Result<(), String> {
                 out!("{}", serde_json::json!({ "step": step, "levels": all, "guessing": fit }));
             }
         }
-        Command::Compare { model, humans, reference, plot, json, seed, bootstrap, skip_bad } => {
+        Command::Compare {
+            model,
+            humans,
+            reference,
+            plot,
+            json,
+            seed,
+            bootstrap,
+            reach_accuracy,
+            reach_attempts,
+            skip_bad,
+        } => {
             if humans.is_none() && reference.is_none() {
                 return Err("compare: give --humans CSV (human data), --reference CSV (another model's runs) or both"
                     .to_string());
             }
+            if humans.is_none() && (reach_accuracy.is_some() || reach_attempts.is_some()) {
+                return Err("compare: --reach-accuracy and --reach-attempts need --humans CSV".to_string());
+            }
             if let Some(h) = humans {
-                compare_cmd(model, h, plot.as_deref(), *json, *seed, *bootstrap, *skip_bad)?;
+                let opts = vtools::compare::Options {
+                    bootstrap: *bootstrap,
+                    seed: *seed,
+                    reach: [*reach_accuracy, *reach_attempts],
+                };
+                compare_cmd(model, h, plot.as_deref(), *json, &opts, *skip_bad)?;
             }
             if let Some(r) = reference {
                 compare_models_cmd(model, r, plot.as_deref(), *json, *seed, *bootstrap)?;
@@ -985,23 +1011,32 @@ fn compare_models_cmd(
     Ok(())
 }
 
+/// A target for a correlation (`--reach-accuracy`, `--reach-attempts`).
+fn parse_target_r(s: &str) -> Result<f64, String> {
+    let r: f64 = s.trim().parse().map_err(|_| format!("{s:?} is not a number"))?;
+    if (-1.0..=1.0).contains(&r) {
+        Ok(r)
+    } else {
+        Err(format!("{r} is not a correlation (from -1 to 1)"))
+    }
+}
+
 fn compare_cmd(
     model: &Path,
     humans: &Path,
     plot: Option<&Path>,
     json: bool,
-    seed: u64,
-    bootstrap: usize,
+    opts: &vtools::compare::Options,
     skip_bad: bool,
 ) -> Result<(), String> {
     use vtools::compare;
     let (m, h) = (model.display().to_string(), humans.display().to_string());
-    let opts = compare::Options { bootstrap, seed };
+    let (bootstrap, seed) = (opts.bootstrap, opts.seed);
     let (hr, mr) = (
         data::PlacementReader::open(humans).map_err(|e| e.to_string())?,
         data::ModelReader::open(model).map_err(|e| e.to_string())?,
     );
-    let (cmp, h_skipped, m_skipped) = compare::compare_readers(hr, mr, skip_bad, &opts).map_err(|e| e.to_string())?;
+    let (cmp, h_skipped, m_skipped) = compare::compare_readers(hr, mr, skip_bad, opts).map_err(|e| e.to_string())?;
     h_skipped.report("compare", &h);
     m_skipped.report("compare", &m);
     if !cmp.inconsistent_runs.is_empty() {
@@ -1040,9 +1075,15 @@ fn compare_cmd(
     }
     let r = |r: Option<f64>| r.map(|r| format!("{r:.3}")).unwrap_or_else(|| "undefined".into());
     out!("{} levels, {bootstrap} bootstrap resamples (seed {seed}), 95% intervals in brackets", cmp.levels.len());
-    for (name, f) in [("accuracy", &cmp.accuracy), ("attempts", &cmp.attempts)] {
-        let runs =
-            f.r_ci_runs.map(|c| format!("  r with the runs alone resampled {}", ci(Some(c)))).unwrap_or_default();
+    for ((name, f), target) in [("accuracy", &cmp.accuracy), ("attempts", &cmp.attempts)].into_iter().zip(opts.reach) {
+        let reach = match (target, f.r_runs_reach) {
+            (Some(t), Some(share)) => format!(", {:.1}% of them >= {t:.3}", 100.0 * share),
+            _ => String::new(),
+        };
+        let runs = f
+            .r_ci_runs
+            .map(|c| format!("  r with the runs alone resampled {}{reach}", ci(Some(c))))
+            .unwrap_or_default();
         out!("{name:<9} r {} {}  RMSE {:.3} {}{runs}", r(f.r), ci(f.r_ci), f.rmse, ci(f.rmse_ci));
     }
     let a = &cmp.mean_attempts;

@@ -80,7 +80,7 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 }
 
 fn opts(bootstrap: usize, seed: u64) -> Options {
-    Options { bootstrap, seed }
+    Options { bootstrap, seed, ..Options::default() }
 }
 
 #[test]
@@ -284,6 +284,41 @@ fn runs_only_interval_is_the_point_when_runs_agree() {
     assert_eq!((c.accuracy.r_ci_runs, c.attempts.r_ci_runs), (None, None));
 }
 
+#[test]
+fn reach_counts_the_runs_alone_resamples_at_or_above_a_target() {
+    // Every run of a level alike: each resample's r is the point r, so a target at the point
+    // is always reached and one just above it never; no target, no share.
+    let (h, _) = tiny();
+    let m = model(&[("A", 0, 1), ("A", 1, 1), ("B", 0, 4), ("B", 1, 4), ("C", 0, 11), ("C", 1, 11)]);
+    let at = |acc: f64, att: Option<f64>| {
+        let o = Options { bootstrap: 50, seed: 3, reach: [Some(acc), att] };
+        compare::compare_csv("h", &h, "m", &m, &o).unwrap().0
+    };
+    let r = compare::compare_csv("h", &h, "m", &m, &opts(0, 3)).unwrap().0.accuracy.r.unwrap();
+    assert_eq!(at(r, None).accuracy.r_runs_reach, Some(1.0));
+    assert_eq!(at(r + 1e-9, None).accuracy.r_runs_reach, Some(0.0));
+    assert_eq!(at(r, None).attempts.r_runs_reach, None);
+    let c = compare::compare_csv("h", &h, "m", &m, &opts(50, 3)).unwrap().0;
+    assert_eq!((c.accuracy.r_runs_reach, c.attempts.r_runs_reach), (None, None));
+    // No resamples: nothing to count, even with a target.
+    let o = Options { bootstrap: 0, seed: 3, reach: [Some(0.5), Some(0.5)] };
+    assert_eq!(compare::compare_csv("h", &h, "m", &m, &o).unwrap().0.accuracy.r_runs_reach, None);
+
+    // The authors' own 250 runs per level against the people: another file of the same model
+    // reaches the paper's accuracy r of 0.86 and attempts r of 0.71 only about half the time,
+    // and the interval's lower end about 97.5% of the time.
+    let read = |n| std::fs::read_to_string(data(n)).unwrap();
+    let (hp, mp) = (read("humans_original.csv"), read("ssup_full.csv"));
+    let run = |reach| compare::compare_csv("h", &hp, "m", &mp, &Options { bootstrap: 400, seed: 1, reach }).unwrap().0;
+    let c = run([Some(0.86), Some(0.71)]);
+    let (acc, att) = (c.accuracy.r_runs_reach.unwrap(), c.attempts.r_runs_reach.unwrap());
+    assert!((0.3..0.6).contains(&acc) && (0.3..0.6).contains(&att), "{acc} {att}");
+    let [lo, _] = c.accuracy.r_ci_runs.unwrap();
+    let low = run([Some(lo), Some(-1.0)]);
+    assert!(low.accuracy.r_runs_reach.unwrap() >= 0.97, "{:?}", low.accuracy.r_runs_reach);
+    assert_eq!(low.attempts.r_runs_reach, Some(1.0));
+}
+
 fn cli(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_vtools")).args(args).output().unwrap();
     (out.status.success(), String::from_utf8(out.stdout).unwrap(), String::from_utf8(out.stderr).unwrap())
@@ -344,5 +379,18 @@ fn cli_reports_skipped_lines_and_errors() {
     assert!(out.contains("accuracy  r 0.866"), "{out}");
     let (ok, _, err) = cli(&["compare", "--model", bad.to_str().unwrap(), "--humans", hp.to_str().unwrap()]);
     assert!(!ok && err.contains("TotalAttempts"), "{err}");
+    // A target for r: its share printed after the runs-alone interval; a target that is no
+    // correlation, or one without --humans, is refused.
+    let (m, h) = (mp.to_str().unwrap(), hp.to_str().unwrap());
+    let (ok, out, err) = cli(&["compare", "--model", m, "--humans", h, "--reach-accuracy", "0.5"]);
+    assert!(ok, "{err}");
+    let acc = out.lines().find(|l| l.starts_with("accuracy")).unwrap();
+    assert!(acc.contains("% of them >= 0.500"), "{acc}");
+    let att = out.lines().find(|l| l.starts_with("attempts  r")).unwrap();
+    assert!(!att.contains("% of them"), "{att}");
+    let (ok, _, err) = cli(&["compare", "--model", m, "--humans", h, "--reach-attempts", "1.5"]);
+    assert!(!ok && err.contains("--reach-attempts") && err.contains("1.5 is not a correlation"), "{err}");
+    let (ok, _, err) = cli(&["compare", "--model", m, "--reference", m, "--reach-accuracy", "0.5"]);
+    assert!(!ok && err.contains("need --humans"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -297,7 +297,7 @@ fn an_unclosed_quote_is_an_error_at_its_line() {
 #[test]
 fn compare_and_fingerprint_of_every_variant_equal_the_plain_files() {
     let (h, m) = (humans(), ssup());
-    let opts = Options { bootstrap: 20, seed: 4 };
+    let opts = Options { bootstrap: 20, seed: 4, ..Options::default() };
     let (plain, skipped) = compare::compare_csv("h", &h, "m", &m, &opts).unwrap();
     assert!(skipped.is_empty());
     let plain_prints = fingerprint(&read_model_rows("m", &m, false).unwrap().0);
