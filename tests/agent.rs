@@ -1330,6 +1330,44 @@ fn scene_noise_is_seeded_and_changes_only_what_is_imagined() {
     }
 }
 
+/// With `failure_learning_skip_at_or_below`, a failed real attempt whose reward is at or below
+/// the value leaves the policy exactly as it was, while failures above it still move it;
+/// without it a failure that moved nothing (reward 0 or less) moves it too (the shift pushes
+/// the Gaussian away; a policy already at its bounds may not move at all).
+#[test]
+fn a_failure_at_or_below_the_skip_value_teaches_the_policy_nothing() {
+    // Per config (without, with the skip): failures at or below 0 / above 0 that moved the policy.
+    let (mut moved, mut seen) = ([[0; 2]; 2], [[0; 2]; 2]);
+    for (i, skip) in [None, Some(0.0)].into_iter().enumerate() {
+        let cfg = AgentConfig { failure_learning_skip_at_or_below: skip, ..AgentConfig::default() };
+        // Table_B: most failures leave the ball where it was (reward 0 or a hair off it).
+        for seed in 0..2 {
+            let mut a = Agent::new(catalog::load("Table_B").unwrap(), Model::Ssup, cfg.clone(), seed).unwrap();
+            loop {
+                let before = a.policy_state();
+                let e = a.step();
+                if let AgentEvent::Action { solved: false, reward, .. } = &e {
+                    let k = usize::from(*reward > 0.0);
+                    let changed = before != a.policy_state();
+                    seen[i][k] += 1;
+                    moved[i][k] += usize::from(changed);
+                    if skip.is_some() && k == 0 {
+                        assert!(!changed, "seed {seed}: a failure of reward {reward} changed the policy");
+                    }
+                }
+                if e.is_terminal() {
+                    break;
+                }
+            }
+        }
+    }
+    assert!(seen.iter().all(|s| s[0] > 0 && s[1] > 0), "failures at or below / above 0: {seen:?}");
+    assert!(moved[0][0] > 0 && moved[1][1] > 0 && moved[1][0] == 0, "moved {moved:?} of {seen:?}");
+    assert!(AgentConfig::from_json(r#"{"failure_learning_skip_at_or_below": "x"}"#).is_err());
+    let cfg = AgentConfig::from_json(r#"{"failure_learning_skip_at_or_below": 0.25}"#).unwrap();
+    assert_eq!(cfg.failure_learning_skip_at_or_below, Some(0.25));
+}
+
 /// With `failure_learning_shift`, a failed real attempt teaches the policy its reward minus
 /// the shift: a near miss (reward between 0 and 1) then pushes its tool's Gaussian away from
 /// the spot instead of drawing it closer.

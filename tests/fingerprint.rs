@@ -323,3 +323,54 @@ fn the_authors_policy_samples_are_their_float32_placements() {
     // Without simulation nothing is scored, and the first placement is never the policy's.
     assert!(fingerprint(&authors("ablations_pri_mem.csv")).values().all(|p| p.policy_first == 0.0));
 }
+
+/// Runs of one level that place a tool at the same float32 point (to 0.1 px), and among them
+/// those that place at the bit-identical point, in the first / a later placement of both.
+fn shared_policy_points(rows: &[vtools::data::ModelRow]) -> (Vec<(i64, i64)>, usize, usize) {
+    use std::collections::{BTreeMap, BTreeSet};
+    let f32_text = |v: f64| (v as f32).to_string().parse::<f64>() == Ok(v);
+    let mut near: BTreeMap<(&str, i64, i64), BTreeSet<i64>> = BTreeMap::new();
+    // Per level and exact point: each run's first placement there.
+    let mut exact: BTreeMap<(&str, u64, u64), BTreeMap<i64, i64>> = BTreeMap::new();
+    for r in rows.iter().filter(|r| f32_text(r.x) && f32_text(r.y)) {
+        let cell = ((r.x * 10.0).round() as i64, (r.y * 10.0).round() as i64);
+        near.entry((&r.trial, cell.0, cell.1)).or_default().insert(r.idx);
+        let first = exact.entry((&r.trial, r.x.to_bits(), r.y.to_bits())).or_default();
+        first.entry(r.idx).or_insert(r.attempt);
+    }
+    let pairs_of = |ids: Vec<i64>| -> Vec<(i64, i64)> {
+        (0..ids.len()).flat_map(|i| ((i + 1)..ids.len()).map(move |j| (i, j))).map(|(i, j)| (ids[i], ids[j])).collect()
+    };
+    let pairs = near.into_values().flat_map(|ids| pairs_of(ids.into_iter().collect())).collect();
+    let (mut identical, mut later) = (0, 0);
+    for firsts in exact.into_values() {
+        let at: Vec<i64> = firsts.values().copied().collect();
+        for (i, a) in at.iter().enumerate() {
+            for b in &at[i + 1..] {
+                identical += 1;
+                later += usize::from(*a > 0 && *b > 0);
+            }
+        }
+    }
+    (pairs, identical, later)
+}
+
+#[test]
+fn the_authors_runs_share_their_policy_draws_within_blocks_of_ten() {
+    // Their prior's placements never coincide across runs, their policy's do, and only between
+    // runs of one block of ten consecutive Idx (0-9, 10-19, ...): each block drew its policy
+    // samples from one random stream. A bit-identical draw at a later placement of both runs
+    // means both policies were still the same after their failures.
+    for (name, want) in [
+        ("ssup_full.csv", (138, 105, 63)),
+        ("ablations_pri_mem.csv", (61, 60, 60)),
+        ("ablations_phys_mem.csv", (352, 329, 207)),
+    ] {
+        let (pairs, identical, later) = shared_policy_points(&authors(name));
+        assert_eq!((pairs.len(), identical, later), want, "{name}");
+        assert!(pairs.iter().all(|(a, b)| a / 10 == b / 10), "{name}: a pair across blocks");
+        assert!(pairs.iter().any(|(a, b)| a / 5 != b / 5), "{name}: the blocks are not of five");
+    }
+    // No policy, nothing shared.
+    assert_eq!(shared_policy_points(&authors("ablations_pri_phys.csv")).0.len(), 0);
+}

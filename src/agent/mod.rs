@@ -130,6 +130,11 @@ pub struct AgentConfig {
     /// so that with a positive shift a near miss pushes the Gaussians away and widens them
     /// instead of drawing them onto the spot that just failed.
     pub failure_learning_shift: f64,
+    /// With a value, a failed real attempt whose reward is at or below it teaches the policy
+    /// nothing (none: every failure teaches). In the authors' runs a policy can stay bit for
+    /// bit unchanged over several failures that moved nothing (README, "Draws shared by ten
+    /// runs").
+    pub failure_learning_skip_at_or_below: Option<f64>,
     /// A counterfactual imagining (another tool at the spot of a failed attempt) of an
     /// action already in memory replaces its value, a real failure included, instead of
     /// pooling with it: a tool tried at a spot comes back once another tool fails there
@@ -368,6 +373,7 @@ impl Default for AgentConfig {
             ties_to_latest: true,
             failure_value: Some(0.0),
             failure_learning_shift: 3.0,
+            failure_learning_skip_at_or_below: None,
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
             no_update_imagines: true,
@@ -455,6 +461,9 @@ impl AgentConfig {
         }
         if !(self.policy_sd > 0.0 && self.policy_sd_min > 0.0 && self.policy_sd_min <= self.policy_sd_max) {
             return bad("policy sds must be positive with policy_sd_min <= policy_sd_max");
+        }
+        if self.failure_learning_skip_at_or_below.is_some_and(|v| !v.is_finite()) {
+            return bad("failure_learning_skip_at_or_below must be finite");
         }
         if !self.failure_learning_shift.is_finite() {
             return bad("failure_learning_shift must be finite");
@@ -1344,7 +1353,9 @@ impl Agent {
         if m.solved {
             self.work.clear();
         } else {
-            self.learn(c.tool, c.x, c.y, reward - self.cfg.failure_learning_shift, true);
+            if self.cfg.failure_learning_skip_at_or_below.is_none_or(|floor| reward > floor) {
+                self.learn(c.tool, c.x, c.y, reward - self.cfg.failure_learning_shift, true);
+            }
             if self.model.remembers() && self.attempts.len() < self.cfg.max_attempts {
                 // The other tools at the failed spot: imagined, or without imagination
                 // remembered at the reward just observed. Under `Forget` a tool already tried
