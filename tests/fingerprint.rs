@@ -356,11 +356,11 @@ fn shared_policy_points(rows: &[vtools::data::ModelRow]) -> (Vec<(i64, i64)>, us
 }
 
 #[test]
-fn the_authors_runs_share_their_policy_draws_within_blocks_of_ten() {
-    // Their prior's placements never coincide across runs, their policy's do, and only between
-    // runs of one block of ten consecutive Idx (0-9, 10-19, ...): each block drew its policy
-    // samples from one random stream. A bit-identical draw at a later placement of both runs
-    // means both policies were still the same after their failures.
+fn the_authors_runs_share_random_draws_within_blocks_of_ten() {
+    // Runs of one level place at the same float32 (policy) point only within one block of ten
+    // consecutive Idx (0-9, 10-19, ...): the runs of a block share random draws. A bit-identical
+    // policy draw at a later placement of both runs means both policies were still the same
+    // after their failures.
     for (name, want) in [
         ("ssup_full.csv", (138, 105, 63)),
         ("ablations_pri_mem.csv", (61, 60, 60)),
@@ -373,4 +373,27 @@ fn the_authors_runs_share_their_policy_draws_within_blocks_of_ten() {
     }
     // No policy, nothing shared.
     assert_eq!(shared_policy_points(&authors("ablations_pri_phys.csv")).0.len(), 0);
+    // Their float64 (prior) placements coincide exactly, and again only within blocks.
+    for (name, want) in [
+        ("ssup_full.csv", 97),
+        ("ablations_pri_mem.csv", 61),
+        ("ablations_phys_mem.csv", 108),
+        ("ablations_pri_phys.csv", 11),
+    ] {
+        let rows = authors(name);
+        let mut at: std::collections::BTreeMap<(&str, u64, u64), std::collections::BTreeSet<i64>> = Default::default();
+        let f32_text = |v: f64| (v as f32).to_string().parse::<f64>() == Ok(v);
+        for r in rows.iter().filter(|r| !(f32_text(r.x) && f32_text(r.y))) {
+            at.entry((&r.trial, r.x.to_bits(), r.y.to_bits())).or_default().insert(r.idx);
+        }
+        let mut pairs = Vec::new();
+        for ids in at.values() {
+            let ids: Vec<i64> = ids.iter().copied().collect();
+            for (k, a) in ids.iter().enumerate() {
+                pairs.extend(ids[k + 1..].iter().map(|b| (*a, *b)));
+            }
+        }
+        assert_eq!(pairs.len(), want, "{name}");
+        assert!(pairs.iter().all(|(a, b)| a / 10 == b / 10), "{name}: a float64 pair across blocks");
+    }
 }
