@@ -324,11 +324,25 @@ fn the_authors_policy_samples_are_their_float32_placements() {
     assert!(fingerprint(&authors("ablations_pri_mem.csv")).values().all(|p| p.policy_first == 0.0));
 }
 
+/// Whether `v` is a float32 as its shortest text prints it (the fingerprint's policy rule).
+fn f32_text(v: f64) -> bool {
+    (v as f32).to_string().parse::<f64>() == Ok(v)
+}
+
+/// Every pair of the runs in `ids`.
+fn pairs_of(ids: &std::collections::BTreeSet<i64>) -> Vec<(i64, i64)> {
+    let ids: Vec<i64> = ids.iter().copied().collect();
+    let mut pairs = Vec::new();
+    for (k, a) in ids.iter().enumerate() {
+        pairs.extend(ids[k + 1..].iter().map(|b| (*a, *b)));
+    }
+    pairs
+}
+
 /// Runs of one level that place a tool at the same float32 point (to 0.1 px), and among them
 /// those that place at the bit-identical point, in the first / a later placement of both.
 fn shared_policy_points(rows: &[vtools::data::ModelRow]) -> (Vec<(i64, i64)>, usize, usize) {
     use std::collections::{BTreeMap, BTreeSet};
-    let f32_text = |v: f64| (v as f32).to_string().parse::<f64>() == Ok(v);
     let mut near: BTreeMap<(&str, i64, i64), BTreeSet<i64>> = BTreeMap::new();
     // Per level and exact point: each run's first placement there.
     let mut exact: BTreeMap<(&str, u64, u64), BTreeMap<i64, i64>> = BTreeMap::new();
@@ -338,10 +352,7 @@ fn shared_policy_points(rows: &[vtools::data::ModelRow]) -> (Vec<(i64, i64)>, us
         let first = exact.entry((&r.trial, r.x.to_bits(), r.y.to_bits())).or_default();
         first.entry(r.idx).or_insert(r.attempt);
     }
-    let pairs_of = |ids: Vec<i64>| -> Vec<(i64, i64)> {
-        (0..ids.len()).flat_map(|i| ((i + 1)..ids.len()).map(move |j| (i, j))).map(|(i, j)| (ids[i], ids[j])).collect()
-    };
-    let pairs = near.into_values().flat_map(|ids| pairs_of(ids.into_iter().collect())).collect();
+    let pairs = near.values().flat_map(pairs_of).collect();
     let (mut identical, mut later) = (0, 0);
     for firsts in exact.into_values() {
         let at: Vec<i64> = firsts.values().copied().collect();
@@ -382,17 +393,10 @@ fn the_authors_runs_share_random_draws_within_blocks_of_ten() {
     ] {
         let rows = authors(name);
         let mut at: std::collections::BTreeMap<(&str, u64, u64), std::collections::BTreeSet<i64>> = Default::default();
-        let f32_text = |v: f64| (v as f32).to_string().parse::<f64>() == Ok(v);
         for r in rows.iter().filter(|r| !(f32_text(r.x) && f32_text(r.y))) {
             at.entry((&r.trial, r.x.to_bits(), r.y.to_bits())).or_default().insert(r.idx);
         }
-        let mut pairs = Vec::new();
-        for ids in at.values() {
-            let ids: Vec<i64> = ids.iter().copied().collect();
-            for (k, a) in ids.iter().enumerate() {
-                pairs.extend(ids[k + 1..].iter().map(|b| (*a, *b)));
-            }
-        }
+        let pairs: Vec<(i64, i64)> = at.values().flat_map(pairs_of).collect();
         assert_eq!(pairs.len(), want, "{name}");
         assert!(pairs.iter().all(|(a, b)| a / 10 == b / 10), "{name}: a float64 pair across blocks");
     }
