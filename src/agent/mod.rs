@@ -131,9 +131,9 @@ pub struct AgentConfig {
     /// instead of drawing them onto the spot that just failed.
     pub failure_learning_shift: f64,
     /// With a value, a failed real attempt whose reward is at or below it teaches the policy
-    /// nothing (none: every failure teaches). In the authors' runs a policy can stay bit for
-    /// bit unchanged over several failures that moved nothing (README, "Draws shared by ten
-    /// runs").
+    /// nothing (none: every failure teaches). Default 0: in the authors' runs a policy can stay
+    /// bit for bit unchanged over several failures that moved nothing (README, "Draws shared by
+    /// ten runs").
     pub failure_learning_skip_at_or_below: Option<f64>,
     /// A counterfactual imagining (another tool at the spot of a failed attempt) of an
     /// action already in memory replaces its value, a real failure included, instead of
@@ -373,7 +373,7 @@ impl Default for AgentConfig {
             ties_to_latest: true,
             failure_value: Some(0.0),
             failure_learning_shift: 3.0,
-            failure_learning_skip_at_or_below: None,
+            failure_learning_skip_at_or_below: Some(0.0),
             reimagine_replaces: false,
             counterfactual_real_weight: 0.0,
             no_update_imagines: true,
