@@ -115,8 +115,9 @@ struct Placed {
     policy: bool,
 }
 
-/// Whether `v` is a float32 value as its shortest text prints it (the text read back as f64).
-fn is_f32_text(v: f64) -> bool {
+/// Whether `v` is a float32 value as its shortest text prints it (the text read back as f64):
+/// how the authors' policy samples are told from their float64 prior samples.
+pub fn is_f32_text(v: f64) -> bool {
     let f = v as f32;
     f.is_finite() && f.to_string().parse::<f64>() == Ok(v)
 }

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use vtools::data::read_model_rows;
-use vtools::fingerprint::{bootstrap, compare_models, fingerprint, LevelPrint};
+use vtools::fingerprint::{bootstrap, compare_models, fingerprint, is_f32_text, LevelPrint};
 
 const HEADER: &str = "Trial,Idx,AttemptNum,TotalAttempts,Tool,PosX,PosY\n";
 
@@ -324,11 +324,6 @@ fn the_authors_policy_samples_are_their_float32_placements() {
     assert!(fingerprint(&authors("ablations_pri_mem.csv")).values().all(|p| p.policy_first == 0.0));
 }
 
-/// Whether `v` is a float32 as its shortest text prints it (the fingerprint's policy rule).
-fn f32_text(v: f64) -> bool {
-    (v as f32).to_string().parse::<f64>() == Ok(v)
-}
-
 /// Every pair of the runs in `ids`.
 fn pairs_of(ids: &std::collections::BTreeSet<i64>) -> Vec<(i64, i64)> {
     let ids: Vec<i64> = ids.iter().copied().collect();
@@ -346,7 +341,7 @@ fn shared_policy_points(rows: &[vtools::data::ModelRow]) -> (Vec<(i64, i64)>, us
     let mut near: BTreeMap<(&str, i64, i64), BTreeSet<i64>> = BTreeMap::new();
     // Per level and exact point: each run's first placement there.
     let mut exact: BTreeMap<(&str, u64, u64), BTreeMap<i64, i64>> = BTreeMap::new();
-    for r in rows.iter().filter(|r| f32_text(r.x) && f32_text(r.y)) {
+    for r in rows.iter().filter(|r| is_f32_text(r.x) && is_f32_text(r.y)) {
         let cell = ((r.x * 10.0).round() as i64, (r.y * 10.0).round() as i64);
         near.entry((&r.trial, cell.0, cell.1)).or_default().insert(r.idx);
         let first = exact.entry((&r.trial, r.x.to_bits(), r.y.to_bits())).or_default();
@@ -393,7 +388,7 @@ fn the_authors_runs_share_random_draws_within_blocks_of_ten() {
     ] {
         let rows = authors(name);
         let mut at: std::collections::BTreeMap<(&str, u64, u64), std::collections::BTreeSet<i64>> = Default::default();
-        for r in rows.iter().filter(|r| !(f32_text(r.x) && f32_text(r.y))) {
+        for r in rows.iter().filter(|r| !(is_f32_text(r.x) && is_f32_text(r.y))) {
             at.entry((&r.trial, r.x.to_bits(), r.y.to_bits())).or_default().insert(r.idx);
         }
         let pairs: Vec<(i64, i64)> = at.values().flat_map(pairs_of).collect();
